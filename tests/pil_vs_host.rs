@@ -9,7 +9,7 @@
 //! step by step, and metrics that meet the same bounds as
 //! `tests/speed_and_position.rs` and agree with the host's.
 //!
-//! Both sides run the same code (`pil::run`) on the same case; erl-core is
+//! Both sides run the same code (`closed_loop::run`) on the same case; erl-core is
 //! `f32` and im-plant `f64`, both IEEE 754 on either processor (the M4F's
 //! double precision is software), and Rust contracts nothing into fused
 //! multiply-adds, so the runs are expected to agree to the last bit. The

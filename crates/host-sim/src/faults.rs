@@ -3,7 +3,7 @@
 //! # Design
 //! Each case runs the digital drive at 100 rad/s under 5 N·m (the
 //! `speed-steps` drive, board and plant) and injects one fault at 0.3 s
-//! through a [`pil::run::Hook`]: between the plant and the drive, as
+//! through a [`closed_loop::run::Hook`]: between the plant and the drive, as
 //! smoltcp's `FaultInjector` sits between a device and the stack. Plant and
 //! board faults change the plant (an open phase, a bus step, a jammed shaft,
 //! an overhauling load, a stuck gate signal); sensor faults change the
@@ -26,14 +26,14 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use closed_loop::board::HostBoard;
+use closed_loop::run::Hook;
 use erl_core::{
     Channel, Command, CommandError, ControlMode, Drive, DriveConfig, Fault, FaultKind, Instant,
     Measurements, Mode, Phase, PwmCommand,
 };
 use im_plant::Rng;
 use im_plant::plant::{DcLink, LoadTorque, Mechanics};
-use pil::board::HostBoard;
-use pil::run::Hook;
 
 use crate::scenario::Scenario;
 
@@ -645,7 +645,7 @@ fn run_case(sc: &Scenario, spec: &Spec) -> Row {
         load: None,
     };
     let mut hooked = WithComparator { inner: &mut h };
-    let outcome = pil::run::run(&case, &mut hooked, &mut (), &mut ());
+    let outcome = closed_loop::run::run(&case, &mut hooked, &mut (), &mut ());
     let mut failures = Vec::new();
     if let Err(e) = outcome {
         failures.push(format!("the case did not run: {e:?}"));

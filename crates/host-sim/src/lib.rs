@@ -12,7 +12,7 @@
 
 /// The simulated board (erl-core's hardware traits over im-plant), shared
 /// with the PIL image.
-pub use pil::board;
+pub use closed_loop::board;
 pub mod compare;
 pub mod faults;
 pub mod metrics;

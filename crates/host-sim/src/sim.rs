@@ -1,12 +1,12 @@
 //! One closed-loop run: erl-core's `Drive` against im-plant through the
 //! hardware traits, period by period, and the plant-only `dol` run.
 
+use closed_loop::case::{Case, Cursor, Event, Start, Step};
+pub use closed_loop::row::{COLUMNS, Row};
+pub use closed_loop::run::Hook;
+use closed_loop::run::Sink;
 use erl_core::{ControlMode, Fault};
 use im_plant::plant::{Excitation, LoadTorque, Mechanics, MechanicsParams, PlantParams};
-use pil::case::{Case, Cursor, Event, Start, Step};
-pub use pil::row::{COLUMNS, Row};
-pub use pil::run::Hook;
-use pil::run::Sink;
 
 use crate::scenario::{
     Initial, ReferenceKind, SamplingMode, Scenario, apply_machine_patch, scale_machine,
@@ -31,7 +31,7 @@ pub struct DriveRun {
 pub fn case(sc: &Scenario) -> Case {
     let f = &sc.file;
     let t_s = f.sampling.t_s;
-    let steps = |v: &[[f64; 2]]| -> heapless::Vec<Step, { pil::case::MAX_STEPS }> {
+    let steps = |v: &[[f64; 2]]| -> heapless::Vec<Step, { closed_loop::case::MAX_STEPS }> {
         v.iter()
             .map(|[at, value]| Step {
                 at: *at,
@@ -132,7 +132,7 @@ pub fn run_drive_with(sc: &Scenario, hook: &mut impl Hook, record: bool) -> Driv
         rows: Vec::with_capacity(if record { case.periods as usize } else { 0 }),
         record,
     };
-    let outcome = pil::run::run(&case, hook, &mut (), &mut rows).expect("validated");
+    let outcome = closed_loop::run::run(&case, hook, &mut (), &mut rows).expect("validated");
     DriveRun {
         rows: rows.rows,
         fault: outcome.fault,
@@ -164,7 +164,7 @@ pub fn run_dol(sc: &Scenario) -> Vec<[f64; 13]> {
     let f = &sc.file;
     let g = &f.grid;
     let c = case(sc);
-    let mut plant = pil::run::initial_plant(&c).expect("validated");
+    let mut plant = closed_loop::run::initial_plant(&c).expect("validated");
     let omega = std::f64::consts::TAU * g.frequency;
     let exc = Excitation::Grid {
         amplitude: g.amplitude,

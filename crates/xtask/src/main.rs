@@ -1,6 +1,6 @@
 //! `cargo xtask pil`: the processor-in-the-loop run.
 //!
-//! 1. Builds `crates/pil` for the Cortex-M4F: the PIL image and the
+//! 1. Builds `crates/pil-image` for the Cortex-M4F: the PIL image and the
 //!    `panic-never` step, whose link fails if any panic is reachable from the
 //!    control step.
 //! 2. For `speed-steps` and `position-square`: resolves the scenario with
@@ -9,7 +9,7 @@
 //!    instructions of every `Drive::step`.
 //! 3. Runs the host test `tests/pil_vs_host.rs`, which compares the emulated
 //!    runs with host-sim's, step by step and by their metrics.
-//! 4. Checks the instruction counts against `crates/pil/budget.toml` (more
+//! 4. Checks the instruction counts against `crates/pil-image/budget.toml` (more
 //!    than 10 % over the committed maximum fails); `--update-budget` writes
 //!    the measured maxima instead.
 //!
@@ -38,7 +38,7 @@ const QEMU_TIMEOUT: Duration = Duration::from_secs(900);
 /// A change may cost at most this much more than the committed budget.
 const BUDGET_SLACK: f64 = 1.10;
 
-/// `crates/pil/budget.toml`.
+/// `crates/pil-image/budget.toml`.
 #[derive(Debug, Serialize, Deserialize)]
 struct Budget {
     /// Instructions of the longest `Drive::step` in speed control.
@@ -155,16 +155,16 @@ fn costs(path: &Path, mode: Mode) -> Result<Vec<u32>, String> {
 
 fn pil(update_budget: bool) -> Result<(), String> {
     let root = root();
-    let pil_dir = root.join("crates/pil");
+    let pil_dir = root.join("crates/pil-image");
 
     println!(
-        "==> building the PIL image and the panic-never step (crates/pil, thumbv7em-none-eabihf)"
+        "==> building the PIL image and the panic-never step (crates/pil-image, thumbv7em-none-eabihf)"
     );
     run_status(
         cargo()
             .args(["build", "--release", "--bins"])
             .current_dir(&pil_dir),
-        "cargo build (crates/pil)",
+        "cargo build (crates/pil-image)",
     )?;
     println!(
         "panic-never: linked; no panic is reachable from `control_period` and the drive's commands"
@@ -176,7 +176,7 @@ fn pil(update_budget: bool) -> Result<(), String> {
     for (name, mode) in RUNS {
         let sc = host_sim::scenario::Scenario::load(name, &[]).map_err(|e| e.to_string())?;
         let case = host_sim::sim::case(&sc);
-        let mut buf = vec![0u8; pil::case::MAX_ENCODED];
+        let mut buf = vec![0u8; closed_loop::case::MAX_ENCODED];
         let bytes = case
             .encode(&mut buf)
             .map_err(|e| format!("{name}: {e:?}"))?;

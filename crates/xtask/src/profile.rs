@@ -3,7 +3,7 @@
 //!
 //! Runs the first PERIODS periods of `speed-steps` in the PIL image with
 //! QEMU's `-d in_asm,exec,nochain` log restricted (`-dfilter`) to
-//! `pil::run::step`, the out-of-line wrapper of `Drive::step`: `in_asm`
+//! `closed_loop::run::step`, the out-of-line wrapper of `Drive::step`: `in_asm`
 //! gives each translation block's instructions, `exec` every execution of a
 //! block. Each executed instruction is then attributed, through the DWARF
 //! inline frames that `addr2line -i` reports, to the component of the step
@@ -182,12 +182,12 @@ fn table(title: &str, rows: BTreeMap<String, u64>, periods: u64, top: usize) {
 
 pub fn run(periods: u32) -> Result<(), String> {
     let root = root();
-    let pil_dir = root.join("crates/pil");
+    let pil_dir = root.join("crates/pil-image");
     run_status(
         cargo()
             .args(["build", "--release", "--bin", "pil"])
             .current_dir(&pil_dir),
-        "cargo build (crates/pil)",
+        "cargo build (crates/pil-image)",
     )?;
     let elf = root.join("target/thumbv7em-none-eabihf/release/pil");
     let sc = host_sim::scenario::Scenario::load("speed-steps", &[]).map_err(|e| e.to_string())?;
@@ -195,13 +195,13 @@ pub fn run(periods: u32) -> Result<(), String> {
     case.periods = periods.min(case.periods);
     let dir = root.join("target/pil/profile");
     fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
-    let mut buf = vec![0u8; pil::case::MAX_ENCODED];
+    let mut buf = vec![0u8; closed_loop::case::MAX_ENCODED];
     let bytes = case.encode(&mut buf).map_err(|e| format!("{e:?}"))?;
     fs::write(dir.join("case.bin"), &*bytes).map_err(|e| e.to_string())?;
-    let (lo, hi) = symbol_range(&elf, "pil::run::step")?;
+    let (lo, hi) = symbol_range(&elf, "closed_loop::run::step")?;
     let log = dir.join("exec.log");
     println!(
-        "==> speed-steps, {} periods, tracing pil::run::step ({lo:#x}..{hi:#x})",
+        "==> speed-steps, {} periods, tracing closed_loop::run::step ({lo:#x}..{hi:#x})",
         case.periods
     );
     let status = qemu_command(&dir)
@@ -249,7 +249,7 @@ pub fn run(periods: u32) -> Result<(), String> {
         .collect();
     let mean = measured.iter().map(|&n| n as f64).sum::<f64>() / measured.len().max(1) as f64;
     println!(
-        "traced {:.1} instructions per period inside pil::run::step; the meter counted {:.1} per \
+        "traced {:.1} instructions per period inside closed_loop::run::step; the meter counted {:.1} per \
          speed-mode step (the rest: out-of-line callees and the barriers around the call)",
         total as f64 / p as f64,
         mean

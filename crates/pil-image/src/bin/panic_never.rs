@@ -14,7 +14,7 @@
 //! period of the settings.
 //!
 //! To find a panic that breaks this build, build the same file without LTO
-//! (`lto = false` in `crates/pil/.cargo/config.toml`) and look for the
+//! (`lto = false` in `crates/pil-image/.cargo/config.toml`) and look for the
 //! callers of `core::panicking` in `llvm-objdump -d`.
 #![cfg_attr(target_os = "none", no_std, no_main)]
 

@@ -1,10 +1,10 @@
-//! The processor-in-the-loop image: the closed loop of [`pil::run`] on QEMU's
+//! The processor-in-the-loop image: the closed loop of [`closed_loop::run`] on QEMU's
 //! emulated Cortex-M4F (`mps2-an386`), every `Drive::step` counted in
 //! instructions.
 //!
 //! Over semihosting, in QEMU's working directory, it reads `case.bin` (a
-//! postcard [`pil::Case`]) and writes
-//! - `rows.bin`: one row per period, the 28 values of [`pil::COLUMNS`] as
+//! postcard [`closed_loop::Case`]) and writes
+//! - `rows.bin`: one row per period, the 28 values of [`closed_loop::COLUMNS`] as
 //!   little-endian `f64`;
 //! - `cost.bin`: one record per period, the instructions of that period's
 //!   `Drive::step` and the drive's mode after it, as two little-endian `u32`.
@@ -29,13 +29,13 @@ fn main() {
 mod image {
     use core::fmt::Write as _;
 
+    use closed_loop::run::{Meter, Sink};
+    use closed_loop::{Case, Row};
     use cortex_m::peripheral::SYST;
     use cortex_m::peripheral::syst::SystClkSource;
     use cortex_m_rt::{ExceptionFrame, entry, exception};
     use cortex_m_semihosting::{debug, hprintln, nr, syscall};
     use erl_core::Mode;
-    use pil::run::{Meter, Sink};
-    use pil::{Case, Row};
 
     /// SysTick ticks per instruction ×10 (25 MHz × 1.024 µs = 25.6).
     const TICKS_PER_10_INSTRUCTIONS: u32 = 256;
@@ -190,7 +190,7 @@ mod image {
             overhead = overhead.min(instructions(a, b));
         }
 
-        let mut bytes = [0u8; pil::case::MAX_ENCODED];
+        let mut bytes = [0u8; closed_loop::case::MAX_ENCODED];
         let n = match HostFile::open("case.bin\0", nr::open::R_BINARY) {
             Some(f) => f.read(&mut bytes),
             None => fail(1, "cannot open case.bin"),
@@ -214,7 +214,7 @@ mod image {
             start: 0,
             overhead,
         };
-        let outcome = pil::run::run(&case, &mut (), &mut counter, &mut rows);
+        let outcome = closed_loop::run::run(&case, &mut (), &mut counter, &mut rows);
         rows.0.flush();
         counter.out.flush();
         if !(rows.0.ok && counter.out.ok) {
