@@ -58,3 +58,13 @@ fn on_rectified_230_v_mains_the_paper_motor_is_voltage_limited_at_100_rad_s() {
     // 50 rad/s is within reach.
     assert!(m.steps[1].steady_state_error_max < 0.05, "{:?}", m.steps[1]);
 }
+
+/// The shipped drive is written once, in erl-core: `speed-steps.toml`'s
+/// `[controller]` is `DriveSettings::digital` at its period, field for field
+/// (a drifted gain in either place fails here).
+#[test]
+fn the_speed_steps_controller_is_the_shipped_digital_drive() {
+    let sc = load("speed-steps", &[]);
+    let digital = erl_drive::core::DriveSettings::digital(sc.drive.t_s);
+    assert_eq!(sc.drive, digital);
+}

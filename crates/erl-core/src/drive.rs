@@ -48,6 +48,7 @@ use crate::pi::{
     CurrentPi, CurrentPiSettings, CurrentPiState, SpeedPi, SpeedPiSettings, SpeedPiState,
 };
 use crate::position::{PositionInput, PositionSmc, PositionSmcSettings};
+use crate::reaching::ReachingLawSettings;
 use crate::speed::{SpeedInput, SpeedSmc, SpeedSmcSettings, SpeedSmcState};
 use crate::svm::{Svm, SvmSettings};
 use crate::time::Instant;
@@ -291,6 +292,44 @@ impl DriveSettings {
             limits: FaultLimits::PAPER,
             calibration_samples: 1024,
             magnetized_fraction: 0.98,
+        }
+    }
+
+    /// The drive that ships: the paper's motor and controllers retuned for a
+    /// sampled current loop at `t_s` with one period of computation delay
+    /// (the firmware's default, host-sim's `speed-steps`, the benches).
+    ///
+    /// Against [`DriveSettings::paper`]: k_Ω = −1000 1/s (−5000 doubles the
+    /// torque ripple at 5 kHz); boundary layers (36) ε = 1 rad/s (speed),
+    /// 5 rad/s (position), 1.5/4 A (d/q in speed mode) and 3/3 A (position
+    /// mode); the current loops' α = 0.05 1/A², which moves the ERL's
+    /// transition from k/δ₀ to k to |S| = 2–6 A, beyond the 3.2 A that one
+    /// full-voltage period moves the current; k_id = 150 V (the paper's
+    /// 30 V is below the d-axis disturbance of a detuned flux).
+    pub const fn digital(t_s: f32) -> Self {
+        const fn current(k: f32, epsilon: f32) -> ReachingLawSettings {
+            ReachingLawSettings::erl(k, 0.01, 0.05, 2).with_boundary_layer(epsilon)
+        }
+        let paper = Self::paper(t_s);
+        Self {
+            speed: SpeedSmcSettings {
+                k_omega: -1000.0,
+                reaching: paper.speed.reaching.with_boundary_layer(1.0),
+                ..paper.speed
+            },
+            position: PositionSmcSettings {
+                reaching: paper.position.reaching.with_boundary_layer(5.0),
+                ..paper.position
+            },
+            current_speed: CurrentSmcSettings {
+                reaching_d: current(150.0, 1.5),
+                reaching_q: current(250.0, 4.0),
+            },
+            current_position: CurrentSmcSettings {
+                reaching_d: current(150.0, 3.0),
+                reaching_q: current(150.0, 3.0),
+            },
+            ..paper
         }
     }
 

@@ -230,30 +230,11 @@ impl BoardProfile {
         1.0 / self.pwm_hz as f32
     }
 
-    /// The drive's settings for this board: the paper's motor and
-    /// controllers, tuned for the digital drive as in host-sim's
-    /// `speed-steps`, with this board's period, limits and encoder.
+    /// The drive's settings for this board: the shipped digital drive
+    /// ([`DriveSettings::digital`]) with this board's period, limits and
+    /// encoder.
     pub fn drive_settings(&self) -> DriveSettings {
-        let mut s = DriveSettings::paper(self.t_s());
-        s.speed.k_omega = -1000.0;
-        s.speed.reaching = s.speed.reaching.with_boundary_layer(1.0);
-        s.position.reaching = s.position.reaching.with_boundary_layer(5.0);
-        for (law, eps) in [
-            (&mut s.current_speed.reaching_d, 1.5),
-            (&mut s.current_speed.reaching_q, 4.0),
-            (&mut s.current_position.reaching_d, 3.0),
-            (&mut s.current_position.reaching_q, 3.0),
-        ] {
-            if let erl_core::reaching::Shape::Exponential { delta0, p, .. } = law.shape {
-                law.shape = erl_core::reaching::Shape::Exponential {
-                    delta0,
-                    alpha: 0.05,
-                    p,
-                };
-            }
-            *law = law.with_boundary_layer(eps);
-        }
-        s.current_speed.reaching_d.k = 150.0;
+        let mut s = DriveSettings::digital(self.t_s());
         s.encoder_counts_per_rev = 4 * self.encoder_lines;
         s.limits.i_phase_max = self.i_phase_max;
         s.limits.i_sense_full_scale = self.current_full_scale() * 0.98;
