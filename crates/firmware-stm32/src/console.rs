@@ -50,6 +50,7 @@ pub struct Console {
     telemetry_hz: u16,
     reported: Option<Fault>,
     load: LoopLoad,
+    stream_every: u16,
 }
 
 fn command_error(e: CommandError) -> &'static str {
@@ -71,6 +72,7 @@ impl Console {
             telemetry_hz: 0,
             reported: None,
             load: LoopLoad::default(),
+            stream_every: 0,
         }
     }
 
@@ -82,6 +84,28 @@ impl Console {
     /// The telemetry rate (Hz, 0 = off).
     pub fn telemetry_hz(&self) -> u16 {
         self.telemetry_hz
+    }
+
+    /// The binary stream's decimation: a record every this many control
+    /// periods (0 = off).
+    pub fn stream_decimation(&self) -> u16 {
+        self.stream_every
+    }
+
+    /// The frame of period `k` into `out` when the binary stream wants
+    /// this period; its length (0: no frame this period).
+    pub fn stream_frame(
+        &self,
+        k: u32,
+        drive: &mut impl DriveAccess,
+        out: &mut [u8; crate::stream::MAX_FRAME],
+    ) -> usize {
+        let n = self.stream_every;
+        if n == 0 || !k.is_multiple_of(u32::from(n)) {
+            return 0;
+        }
+        let rec = drive.with(|d| crate::stream::Record::from_telemetry(k, &d.telemetry()));
+        crate::stream::encode(&rec, out)
     }
 
     /// Updates the loop load that `l` reports.
@@ -196,6 +220,11 @@ impl Console {
             Request::Telemetry(hz) => {
                 self.telemetry_hz = hz;
                 Self::ok(out);
+            }
+            Request::Stream(n) => {
+                self.stream_every = n;
+                let _ = out.push_str("ok ");
+                sci(out, self.settings.t_s);
             }
             Request::Load => {
                 let l = self.load;
@@ -332,6 +361,15 @@ mod tests {
         assert_eq!(ask(&mut c, &mut d, "f").as_str(), "ok none");
         assert_eq!(ask(&mut c, &mut d, "t 20").as_str(), "ok");
         assert_eq!(c.telemetry_hz(), 20);
+        assert_eq!(ask(&mut c, &mut d, "b 5").as_str(), "ok 2e-4");
+        assert_eq!(c.stream_decimation(), 5);
+        let mut frame = [0u8; crate::stream::MAX_FRAME];
+        assert_eq!(c.stream_frame(7, &mut d, &mut frame), 0, "not a 5th period");
+        let n = c.stream_frame(10, &mut d, &mut frame);
+        let rec = crate::stream::decode_frame(&mut frame[1..n - 1]).unwrap();
+        assert_eq!((rec.k, rec.omega_ref), (10, 50.0));
+        assert_eq!(ask(&mut c, &mut d, "b 0").as_str(), "ok 2e-4");
+        assert_eq!(c.stream_frame(10, &mut d, &mut frame), 0, "off");
         c.set_load(LoopLoad {
             last: 2100,
             max: 2600,

@@ -7,7 +7,9 @@
 //! - [`params`]: the parameters a user can get and set, by name;
 //! - [`profile`]: a board's scaling and limits as data;
 //! - [`console`]: requests applied to the drive, replies, fault reports,
-//!   telemetry.
+//!   telemetry;
+//! - [`stream`]: the binary telemetry stream (postcard records, CRC-16,
+//!   COBS frames) and the receiver that separates it from the text lines.
 //!
 //! The board support (`hardware`, clocks, TIM1, the ADCs, the encoder timer,
 //! the UART, the watchdog) is compiled only for the target
@@ -24,6 +26,7 @@ pub mod fmt;
 pub mod params;
 pub mod profile;
 pub mod protocol;
+pub mod stream;
 
 #[cfg(target_os = "none")]
 pub mod hardware;

@@ -15,6 +15,7 @@
 //! | `f` / `f clear` | fault status / clear the latched fault |
 //! | `t <Hz>` | telemetry rate, 0 to 100 (0: off; what 115 200 Bd carries) |
 //! | `l` | current-loop load: last and longest run, budget (CPU cycles) |
+//! | `b <n>` / `b 0` | binary stream of every n-th control period's record (see [`crate::stream`]); 0: off. Reply `ok <t_s>`: the control period (s), the records' time base |
 //!
 //! A request may end with ` *<n>`: n is the XOR of all bytes before the
 //! space, in decimal (like ODrive's ASCII protocol). A request with a wrong
@@ -33,6 +34,9 @@ pub const MAX_LINE: usize = 96;
 
 /// Highest telemetry rate (Hz).
 pub const MAX_TELEMETRY_HZ: u16 = 100;
+
+/// Largest decimation of the binary stream (`b <n>`).
+pub const MAX_STREAM_DECIMATION: u16 = 10_000;
 
 /// A drive mode request.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,6 +93,8 @@ pub enum Request {
     Telemetry(u16),
     /// `l`.
     Load,
+    /// `b <n>`: the binary stream, every n-th period (0: off).
+    Stream(u16),
 }
 
 /// A request and whether it carried a checksum.
@@ -239,6 +245,13 @@ pub fn parse(line: &[u8]) -> Result<Line, ProtoError> {
             }
             Request::Telemetry(v as u16)
         }
+        b"b" => {
+            let v = number(words.next())?;
+            if !(0.0..=MAX_STREAM_DECIMATION as f32).contains(&v) || v != (v as u16) as f32 {
+                return Err(ProtoError::OutOfRange);
+            }
+            Request::Stream(v as u16)
+        }
         _ => return Err(ProtoError::UnknownCommand),
     };
     no_more(words)?;
@@ -264,6 +277,7 @@ impl fmt::Display for Request {
             Self::FaultClear => f.write_str("f clear"),
             Self::Telemetry(hz) => write!(f, "t {hz}"),
             Self::Load => f.write_str("l"),
+            Self::Stream(n) => write!(f, "b {n}"),
         }
     }
 }
@@ -335,6 +349,11 @@ mod tests {
         assert_eq!(parse(&[b'i'; MAX_LINE + 1]), Err(ProtoError::TooLong));
         assert_eq!(parse(b"r s \xff"), Err(ProtoError::NotAscii));
         assert_eq!(parse(b"t 1.5"), Err(ProtoError::OutOfRange));
+        assert_eq!(parse(b"b 10001"), Err(ProtoError::OutOfRange));
+        assert_eq!(parse(b"b -1"), Err(ProtoError::OutOfRange));
+        assert_eq!(parse(b"b"), Err(ProtoError::MissingArgument));
+        assert_eq!(parse(b"b 5").unwrap().request, Request::Stream(5));
+        assert_eq!(Request::Stream(0).to_string(), "b 0");
     }
 
     #[test]
