@@ -428,7 +428,11 @@ mod tests {
             let mut body = f[1..f.len() - 1].to_vec();
             assert_eq!(decode_frame(&mut body), Ok(record(k)));
         }
-        assert_eq!(frame(&record(u32::MAX)).len(), MAX_FRAME, "the bound is tight");
+        assert_eq!(
+            frame(&record(u32::MAX)).len(),
+            MAX_FRAME,
+            "the bound is tight"
+        );
     }
 
     #[test]
@@ -470,7 +474,10 @@ mod tests {
             let ks: Vec<u32> = recs.iter().map(|r| r.k).collect();
             assert!(bad >= 1 || cut == 1, "cut {cut}");
             // Losing the closing zero costs the next frame at most.
-            assert!(ks.starts_with(&[6]) && ks.ends_with(&[9]), "cut {cut}: {ks:?}");
+            assert!(
+                ks.starts_with(&[6]) && ks.ends_with(&[9]),
+                "cut {cut}: {ks:?}"
+            );
             assert!(!ks.contains(&7), "cut {cut}");
             assert!(recs.iter().all(|r| *r == record(r.k)));
         }

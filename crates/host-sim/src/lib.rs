@@ -7,6 +7,8 @@
 //! - [`sim`]: one run, period by period; the plant-only `dol` run.
 //! - [`metrics`]: a run reduced to numbers; [`output`], [`plot`]: files.
 //! - [`compare`]: the controller variants; [`sweep`]: grids and Monte Carlo.
+//! - [`virtual_board`]: the firmware's console on a simulated board, over
+//!   TCP or a pseudo-terminal.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
@@ -21,6 +23,7 @@ pub mod plot;
 pub mod scenario;
 pub mod sim;
 pub mod sweep;
+pub mod virtual_board;
 
 use std::fs;
 use std::path::{Path, PathBuf};

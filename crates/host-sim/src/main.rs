@@ -59,6 +59,25 @@ enum Cmd {
         out: Option<PathBuf>,
     },
     /// Run a parameter grid or a Monte Carlo sweep in parallel.
+    /// A virtual board: the firmware's console and the drive against the
+    /// plant, in real time, on a TCP port or a pseudo-terminal.
+    Board {
+        /// Scenario name or path (plant, controller, load).
+        #[arg(default_value = "startup")]
+        scenario: String,
+        /// Listen on this address (port 0: any free port).
+        #[arg(long, default_value = "127.0.0.1:7878", conflicts_with = "pty")]
+        listen: String,
+        /// Open a pseudo-terminal instead and print its path.
+        #[arg(long)]
+        pty: bool,
+        /// Run this many times faster than real time.
+        #[arg(long, default_value_t = 1.0)]
+        speed_up: f64,
+        /// Override a key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
     Sweep {
         /// The sweep file.
         file: String,
@@ -135,6 +154,16 @@ fn real_main() -> Result<(), String> {
         Cmd::Faults { out } => {
             let dir = out.unwrap_or_else(|| host_sim::default_out("faults"));
             host_sim::faults::run_and_report(&dir)
+        }
+        Cmd::Board {
+            scenario,
+            listen,
+            pty,
+            speed_up,
+            set,
+        } => {
+            let sc = Scenario::load(&scenario, &parse_sets(&set)?).map_err(|e| e.to_string())?;
+            host_sim::virtual_board::run_cli(&sc, &listen, pty, speed_up)
         }
         Cmd::Sweep { file, out, threads } => {
             if let Some(n) = threads {
