@@ -89,7 +89,7 @@ fn accept_loop(listener: TcpListener, events: Sender<Event>, stop: Arc<AtomicBoo
     while !stop.load(Ordering::Relaxed) {
         match listener.accept() {
             Ok((stream, _)) => {
-                if busy.swap(true, Ordering::SeqCst) {
+                if busy.swap(true, Ordering::SeqCst) && !freed_soon(&busy) {
                     refuse(stream);
                 } else if let Err(e) = connect(stream, &events, &busy, &stop) {
                     eprintln!("virtual board: client setup failed: {e}");
@@ -105,6 +105,19 @@ fn accept_loop(listener: TcpListener, events: Sender<Event>, stop: Arc<AtomicBoo
             }
         }
     }
+}
+
+/// A client that has just closed its end is seen going within
+/// milliseconds; a reconnecting client (the tool runs once per command)
+/// waits that long rather than being refused. Takes the slot if it frees.
+fn freed_soon(busy: &AtomicBool) -> bool {
+    for _ in 0..60 {
+        std::thread::sleep(Duration::from_millis(5));
+        if !busy.swap(true, Ordering::SeqCst) {
+            return true;
+        }
+    }
+    false
 }
 
 fn refuse(mut stream: TcpStream) {
