@@ -94,11 +94,10 @@ fn bounds(series: &[&[(f64, f64)]]) -> [f64; 2] {
     [lo - pad, hi + pad]
 }
 
-fn chart<'a>(
-    title: &'a str,
-    x: [f64; 2],
-    series: Vec<(&'a str, Color, &'a [(f64, f64)])>,
-) -> Chart<'a> {
+/// A plotted series: its name, colour and points.
+type Trace<'a> = (&'a str, Color, &'a [(f64, f64)]);
+
+fn chart<'a>(title: &'a str, x: [f64; 2], series: Vec<Trace<'a>>) -> Chart<'a> {
     let y = bounds(&series.iter().map(|s| s.2).collect::<Vec<_>>());
     let data = series
         .into_iter()

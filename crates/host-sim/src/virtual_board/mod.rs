@@ -359,6 +359,32 @@ pub fn serve(
     }
 }
 
+/// `host-sim board`: runs the board of `sc` until killed, on `listen` or a
+/// pseudo-terminal, printing where to connect.
+pub fn run_cli(sc: &Scenario, listen: &str, pty: bool, speed_up: f64) -> Result<(), String> {
+    if !(speed_up.is_finite() && speed_up > 0.0) {
+        return Err(format!("--speed-up {speed_up}: must be finite and > 0"));
+    }
+    let core = Core::new(&case_of(sc)).map_err(|e| e.to_string())?;
+    if pty {
+        return pty::run(core, speed_up, |path| {
+            println!(
+                "virtual board on {} ({speed_up}× real time)",
+                path.display()
+            );
+        })
+        .map_err(|e| format!("pseudo-terminal: {e}"));
+    }
+    let running =
+        tcp::start(core, listen, speed_up).map_err(|e| format!("--listen {listen}: {e}"))?;
+    println!(
+        "virtual board listening on {} ({speed_up}× real time)",
+        running.addr
+    );
+    running.wait();
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -424,30 +450,4 @@ mod tests {
         assert_eq!(ask(&mut c, "f\n"), "ok none\r\n");
         assert_eq!(ask(&mut c, "v jump\n"), "err bad-argument\r\n");
     }
-}
-
-/// `host-sim board`: runs the board of `sc` until killed, on `listen` or a
-/// pseudo-terminal, printing where to connect.
-pub fn run_cli(sc: &Scenario, listen: &str, pty: bool, speed_up: f64) -> Result<(), String> {
-    if !(speed_up.is_finite() && speed_up > 0.0) {
-        return Err(format!("--speed-up {speed_up}: must be finite and > 0"));
-    }
-    let core = Core::new(&case_of(sc)).map_err(|e| e.to_string())?;
-    if pty {
-        return pty::run(core, speed_up, |path| {
-            println!(
-                "virtual board on {} ({speed_up}× real time)",
-                path.display()
-            );
-        })
-        .map_err(|e| format!("pseudo-terminal: {e}"));
-    }
-    let running =
-        tcp::start(core, listen, speed_up).map_err(|e| format!("--listen {listen}: {e}"))?;
-    println!(
-        "virtual board listening on {} ({speed_up}× real time)",
-        running.addr
-    );
-    running.wait();
-    Ok(())
 }
