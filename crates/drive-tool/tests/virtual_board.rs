@@ -326,3 +326,19 @@ fn a_plain_python_socket_client_gets_the_firmwares_replies() {
         "{stdout}"
     );
 }
+
+#[test]
+fn the_tool_talks_to_the_virtual_board_on_a_pseudo_terminal() {
+    let sc = Scenario::load("startup", &[]).unwrap();
+    let core = Core::new(&case_of(&sc)).unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    // The board thread runs until the test process ends.
+    std::thread::spawn(move || {
+        host_sim::virtual_board::pty::run(core, 1.0, |p| tx.send(p.clone()).unwrap()).unwrap();
+    });
+    let path = rx.recv_timeout(Duration::from_secs(10)).unwrap();
+    let mut c = Client::connect(path.to_str().unwrap(), 115_200).unwrap();
+    c.timeout = Duration::from_secs(10);
+    assert_eq!(c.request("g motor.j").unwrap(), "ok 1.54e-2");
+    assert!(c.request("i").unwrap().contains("virtual board"));
+}
