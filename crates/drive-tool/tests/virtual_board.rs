@@ -342,3 +342,38 @@ fn the_tool_talks_to_the_virtual_board_on_a_pseudo_terminal() {
     assert_eq!(c.request("g motor.j").unwrap(), "ok 1.54e-2");
     assert!(c.request("i").unwrap().contains("virtual board"));
 }
+
+#[test]
+fn ctrl_c_during_start_stops_the_drive() {
+    use std::process::Stdio;
+    let b = board(1.0);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_erl-drive"))
+        .args(["--port", &target(&b), "--timeout", "10", "start", "speed"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait (bounded) for the first status line: the drive is running.
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    assert_eq!(lines.next().unwrap().unwrap(), "ok");
+    let status = lines.next().unwrap().unwrap();
+    assert!(status.starts_with("t="), "{status}");
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let rest: Vec<String> = lines.map(|l| l.unwrap()).collect();
+    assert!(child.wait().unwrap().success());
+    assert_eq!(
+        rest.last().map(String::as_str),
+        Some("interrupted: drive stopped (x)"),
+        "{rest:?}"
+    );
+    // The drive is idle again.
+    let mut c = client(&b);
+    c.start_stream(1).unwrap();
+    assert!(pump_until(&mut c, 10, |c| c.records.len() > 10));
+    c.stop_stream().unwrap();
+    assert!(c.records.iter().all(|r| r.mode == 0), "idle after Ctrl-C");
+}
