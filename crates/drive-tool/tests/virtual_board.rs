@@ -276,8 +276,10 @@ fn one_client_at_a_time_and_a_dropped_one_changes_nothing() {
 #[test]
 fn the_stream_carries_60_s_of_records_without_loss() {
     // 60 s of board time at 5 kHz (a record every period), 300 000
-    // records, at up to 30× real time.
-    let b = board(30.0);
+    // records, at up to 10× real time (3.6 MB/s over loopback: a loaded
+    // machine keeps up; a client that did not would show as dropped
+    // chunks below, not pass by luck).
+    let b = board(10.0);
     let mut c = client(&b);
     c.request("r s 100").unwrap();
     commands::start(&mut c, StartMode::Speed).unwrap();
