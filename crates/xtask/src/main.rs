@@ -1,4 +1,6 @@
-//! `cargo xtask pil`: the processor-in-the-loop run.
+//! Project tasks. `cargo xtask docs` is in `docs.rs`, `cargo xtask
+//! pil-profile` in `profile.rs`; `cargo xtask pil`, the processor-in-the-loop
+//! run, is here:
 //!
 //! 1. Builds `crates/pil-image` for the Cortex-M4F: the PIL image and the
 //!    `panic-never` step, whose link fails if any panic is reachable from the
@@ -24,6 +26,7 @@ use std::time::{Duration, Instant};
 use erl_core::Mode;
 use serde::{Deserialize, Serialize};
 
+mod docs;
 mod profile;
 
 /// The scenarios the PIL runs, and the drive mode whose steps count.
@@ -36,15 +39,15 @@ const RUNS: [(&str, Mode); 2] = [
 const QEMU_TIMEOUT: Duration = Duration::from_secs(900);
 
 /// A change may cost at most this much more than the committed budget.
-const BUDGET_SLACK: f64 = 1.10;
+pub(crate) const BUDGET_SLACK: f64 = 1.10;
 
 /// `crates/pil-image/budget.toml`.
 #[derive(Debug, Serialize, Deserialize)]
-struct Budget {
+pub(crate) struct Budget {
     /// Instructions of the longest `Drive::step` in speed control.
-    speed_max: u32,
+    pub(crate) speed_max: u32,
     /// Instructions of the longest `Drive::step` in position control.
-    position_max: u32,
+    pub(crate) position_max: u32,
 }
 
 /// Median and maximum.
@@ -258,7 +261,8 @@ fn pil(update_budget: bool) -> Result<(), String> {
     Ok(())
 }
 
-const USAGE: &str = "usage: cargo xtask pil [--update-budget] | cargo xtask pil-profile [PERIODS]";
+const USAGE: &str = "usage: cargo xtask pil [--update-budget] | cargo xtask pil-profile [PERIODS] \
+                     | cargo xtask docs [--check | --bench]";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -276,6 +280,7 @@ fn main() -> ExitCode {
                 .and_then(profile::run),
             other => Err(format!("pil-profile: unknown arguments {other:?}; {USAGE}")),
         },
+        Some("docs") => docs::run(&args[1..]),
         _ => Err(USAGE.into()),
     };
     match result {
