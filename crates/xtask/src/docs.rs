@@ -10,6 +10,11 @@
 //!   --release` and run as a subprocess; its exit status must be 0).
 //! - `pil-budget`: the committed instruction budget,
 //!   `crates/pil-image/budget.toml`, with the limit `cargo xtask pil` applies.
+//! - `pil-counts`: the instructions per `Drive::step` of the last `cargo
+//!   xtask pil` run (`target/pil/<scenario>/cost.bin`). QEMU's `-icount`
+//!   makes them exact and repeatable, so they are checked like the others;
+//!   when no run is there the block is left alone and a note says so (CI
+//!   runs `cargo xtask pil` first).
 //! - `benchmarks`: criterion's medians from `target/criterion/**/new/estimates.json`,
 //!   with the machine and the date. Only `--bench` rewrites it (it runs
 //!   `cargo bench`); otherwise the block's rows are checked to be exactly the
@@ -31,7 +36,7 @@ use std::process::Command;
 
 use serde::Deserialize;
 
-use crate::{BUDGET_SLACK, Budget, cargo, root, run_status};
+use crate::{BUDGET_SLACK, Budget, RUNS, cargo, costs, root, run_status, stats};
 
 /// The crates whose `benches/` the `benchmarks` block reports.
 const BENCH_PACKAGES: [&str; 3] = ["erl-core", "im-plant", "host-sim"];
@@ -40,7 +45,7 @@ const BEGIN: &str = "<!-- generated: ";
 const END: &str = "<!-- end generated -->";
 
 /// The blocks this command writes.
-const KNOWN: [&str; 3] = ["faults", "pil-budget", "benchmarks"];
+const KNOWN: [&str; 4] = ["faults", "pil-budget", "pil-counts", "benchmarks"];
 
 /// What to do with the generated blocks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -208,6 +213,31 @@ fn pil_budget_block(root: &Path) -> Result<String, String> {
         );
     }
     Ok(s)
+}
+
+/// The `pil-counts` block, from the last `cargo xtask pil` run; `None`
+/// when there is none.
+fn pil_counts_block(root: &Path) -> Result<Option<String>, String> {
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("target"));
+    let mut s = String::from("| mode (scenario) | steps | median | max |\n|---|---|---|---|\n");
+    for (name, mode) in RUNS {
+        let path = target.join("pil").join(name).join("cost.bin");
+        if !path.exists() {
+            return Ok(None);
+        }
+        let st = stats(costs(&path, mode)?)
+            .ok_or_else(|| format!("{}: no step in {mode:?} mode", path.display()))?;
+        s += &format!(
+            "| {} (`{name}`) | {} | {} instructions | {} |\n",
+            format!("{mode:?}").to_lowercase(),
+            thousands(st.n as u64),
+            thousands(u64::from(st.median)),
+            thousands(u64::from(st.max))
+        );
+    }
+    Ok(Some(s))
 }
 
 /// The benchmark IDs the benches define, in their order, from
@@ -558,6 +588,17 @@ pub(crate) fn run(args: &[String]) -> Result<(), String> {
             let new = match b.name.as_str() {
                 "faults" => Some(faults_block(&root)?),
                 "pil-budget" => Some(pil_budget_block(&root)?),
+                "pil-counts" => {
+                    let b = pil_counts_block(&root)?;
+                    if b.is_none() {
+                        println!(
+                            "docs: block `pil-counts` in {} not checked: no `cargo xtask pil` \
+                             run in target/pil",
+                            rel(&root, f)
+                        );
+                    }
+                    b
+                }
                 "benchmarks" if mode == Mode::Bench => Some(benchmarks_block(&root)?),
                 "benchmarks" => {
                     let ids = bench_ids(&root)?;

@@ -30,7 +30,7 @@ mod docs;
 mod profile;
 
 /// The scenarios the PIL runs, and the drive mode whose steps count.
-const RUNS: [(&str, Mode); 2] = [
+pub(crate) const RUNS: [(&str, Mode); 2] = [
     ("speed-steps", Mode::Speed),
     ("position-square", Mode::Position),
 ];
@@ -52,13 +52,13 @@ pub(crate) struct Budget {
 
 /// Median and maximum.
 #[derive(Clone, Copy, Debug)]
-struct Stats {
-    median: u32,
-    max: u32,
-    n: usize,
+pub(crate) struct Stats {
+    pub(crate) median: u32,
+    pub(crate) max: u32,
+    pub(crate) n: usize,
 }
 
-fn stats(mut v: Vec<u32>) -> Option<Stats> {
+pub(crate) fn stats(mut v: Vec<u32>) -> Option<Stats> {
     if v.is_empty() {
         return None;
     }
@@ -141,7 +141,7 @@ fn qemu(elf: &Path, dir: &Path) -> Result<String, String> {
 }
 
 /// Reads `cost.bin`: the instructions of the steps that ended in `mode`.
-fn costs(path: &Path, mode: Mode) -> Result<Vec<u32>, String> {
+pub(crate) fn costs(path: &Path, mode: Mode) -> Result<Vec<u32>, String> {
     let bytes = fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     if bytes.len() % 8 != 0 {
         return Err(format!("{}: not whole records", path.display()));
