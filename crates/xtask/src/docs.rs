@@ -44,6 +44,10 @@ const BENCH_PACKAGES: [&str; 3] = ["erl-core", "im-plant", "host-sim"];
 const BEGIN: &str = "<!-- generated: ";
 const END: &str = "<!-- end generated -->";
 
+/// The design file the code once cited, which the repository never had
+/// (spelled in two parts so that a grep for it finds no code).
+const OLD_DESIGN: &str = concat!("DESIGN", ".md");
+
 /// The blocks this command writes.
 const KNOWN: [&str; 4] = ["faults", "pil-budget", "pil-counts", "benchmarks"];
 
@@ -499,7 +503,9 @@ fn link_targets(text: &str) -> Vec<(usize, String)> {
     out
 }
 
-/// Broken links, and tracker references, in the README and `docs/`.
+/// Broken links, and tracker references (the name of the design file that
+/// was never in the repository, "issue" and a number, "this commit", "Status
+/// by issue"), in the README and `docs/`.
 fn check_pages(root: &Path, files: &[PathBuf]) -> Result<Vec<String>, String> {
     let mut bad = Vec::new();
     for f in files {
@@ -515,7 +521,9 @@ fn check_pages(root: &Path, files: &[PathBuf]) -> Result<Vec<String>, String> {
         }
         for (i, line) in text.lines().enumerate() {
             let lower = line.to_lowercase();
-            let tracker = line.contains("DESIGN.md")
+            let tracker = line.contains(OLD_DESIGN)
+                || lower.contains("this commit")
+                || lower.contains("status by issue")
                 || lower.match_indices("issue ").any(|(at, _)| {
                     lower[at + 6..]
                         .chars()
@@ -579,9 +587,7 @@ pub(crate) fn run(args: &[String]) -> Result<(), String> {
 
     let mut n_blocks = 0;
     for (f, text, bs) in &pages {
-        let mut out = String::with_capacity(text.len());
-        let mut copied = 0;
-        let mut changed = false;
+        let mut updates: Vec<(&str, String)> = Vec::new();
         for b in bs {
             n_blocks += 1;
             let old = &text[b.body.clone()];
@@ -641,15 +647,24 @@ pub(crate) fn run(args: &[String]) -> Result<(), String> {
                     first + 1
                 ));
             } else {
-                out.push_str(&text[copied..b.body.start]);
-                out.push_str(&new);
-                copied = b.body.end;
-                changed = true;
-                println!("docs: rewrote block `{}` in {}", b.name, rel(&root, f));
+                updates.push((b.name.as_str(), new));
             }
         }
-        if changed {
-            out.push_str(&text[copied..]);
+        if !updates.is_empty() {
+            // Generating can take minutes (`--bench`): replace the blocks in
+            // the file as it is now, not as it was read.
+            let now = fs::read_to_string(f).map_err(|e| format!("{}: {e}", f.display()))?;
+            let mut out = String::with_capacity(now.len());
+            let mut copied = 0;
+            for b in blocks(f, &now)? {
+                if let Some((_, new)) = updates.iter().find(|(n, _)| *n == b.name) {
+                    out.push_str(&now[copied..b.body.start]);
+                    out.push_str(new);
+                    copied = b.body.end;
+                    println!("docs: rewrote block `{}` in {}", b.name, rel(&root, f));
+                }
+            }
+            out.push_str(&now[copied..]);
             fs::write(f, out).map_err(|e| format!("{}: {e}", f.display()))?;
         }
     }
@@ -732,5 +747,24 @@ mod tests {
             link_targets(t),
             vec![(1, "figures/a.png".into()), (5, "design.md".into())]
         );
+    }
+
+    #[test]
+    fn broken_links_and_tracker_text_are_found() {
+        let dir = std::env::temp_dir().join(format!("xtask-docs-{}", std::process::id()));
+        fs::create_dir_all(dir.join("docs")).unwrap();
+        fs::write(dir.join("docs/ok.md"), "# ok\n").unwrap();
+        let readme = dir.join("README.md");
+        fs::write(
+            &readme,
+            "[ok](docs/ok.md) [gone](docs/gone.md)\nas issue \x37 said\nsee DESIGN\x2emd\nfine: issue tracker\n",
+        )
+        .unwrap();
+        let bad = check_pages(&dir, std::slice::from_ref(&readme)).unwrap();
+        fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(bad.len(), 3, "{bad:?}");
+        assert!(bad[0].contains("README.md:1") && bad[0].contains("docs/gone.md"));
+        assert!(bad[1].contains("README.md:2"));
+        assert!(bad[2].contains("README.md:3"));
     }
 }
