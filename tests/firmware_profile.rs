@@ -1,32 +1,49 @@
-//! The firmware's drive, as its board profile builds it, against the plant:
+//! The firmware's drive, as its board profiles build it, against the plant:
 //! the same `DriveSettings` that `firmware-stm32` validates at boot, with
-//! the board's current scaling, dead time and limits, in the paper's
-//! `speed-steps` scenario. What this does not show: anything about the
-//! hardware itself (README, "What was and was not verified").
+//! the board's current scaling (and its sign), dead time and limits, in the
+//! paper's `speed-steps` scenario. The plant's current sensor is written
+//! from ST's documents (shunt × gain, `Ia = offset − code`), not from the
+//! profile, and must equal what the firmware's conversion implies. What this
+//! does not show: anything about the hardware itself (docs/boards.md).
 
 mod common;
 use common::{load, run};
-use firmware_stm32::profile::DEFAULT;
+use erl_drive::sim::board_profile::simulated_board;
+use firmware_stm32::profile::{STEVAL_IHM023V3, STEVAL_IPM15B};
 
-/// `speed-steps` on the default board at `u_dc` volts, with the firmware's
-/// drive settings.
-fn on_the_board(u_dc: f64) -> erl_drive::sim::scenario::Scenario {
-    let p = DEFAULT;
-    let gain = (p.shunt * p.amp_gain) as f64;
-    let dead_time = p.dead_time_ns as f64 * 1e-9;
+/// ST's STEVAL-IPM15B-3Sh.xml: "Shunt resistor(s) value" 0.04 Ω,
+/// "Amplifying network gain" 2.1; r3_2_g4xx_pwm_curr_fdbk.c: the code falls
+/// as the current rises; bias 1.6 V from its "SettParamGain" network.
+const IPM15B_VOLTS_PER_AMP: f64 = -(0.04 * 2.1);
+const IPM15B_BIAS_V: f64 = 1.6;
+
+/// `speed-steps` on the STEVAL-IPM15B at `u_dc` volts, with the firmware's
+/// drive settings and the vendor's sensor.
+fn on_the_ipm15b(u_dc: f64) -> erl_drive::sim::scenario::Scenario {
     let mut sc = load(
         "speed-steps",
         &[
             ("plant.dc_link.u_dc", &u_dc.to_string()),
-            ("plant.current_sensor.gain", &gain.to_string()),
-            ("plant.current_sensor.bias", &p.amp_bias.to_string()),
-            ("plant.inverter.dead_time", &dead_time.to_string()),
+            (
+                "plant.current_sensor.gain",
+                &IPM15B_VOLTS_PER_AMP.to_string(),
+            ),
+            ("plant.current_sensor.bias", &IPM15B_BIAS_V.to_string()),
+            ("plant.inverter.dead_time", "1e-6"),
             ("plant.inverter.v_device", "1.5"),
-            ("controller.limits.u_dc_max", &p.u_dc_max.to_string()),
-            ("controller.limits.u_dc_min", &p.u_dc_min.to_string()),
         ],
     );
-    sc.drive = DEFAULT.drive_settings();
+    // The firmware's conversion implies the same sensor (a sign or scale
+    // error in the profile fails here).
+    let fw = simulated_board(&STEVAL_IPM15B).current_sensor;
+    for s in &sc.current_sensors {
+        assert!((s.gain - fw.gain).abs() < 1e-6, "{} vs {}", s.gain, fw.gain);
+        assert!((s.bias - fw.bias).abs() < 1e-4, "{} vs {}", s.bias, fw.bias);
+    }
+    sc.drive = STEVAL_IPM15B.drive_settings();
+    STEVAL_IPM15B
+        .check_motor(&sc.drive, 100.0)
+        .expect("the IPM15B drives the paper's motor");
     assert_eq!(
         sc.drive.encoder_counts_per_rev,
         4 * sc.encoder.lines,
@@ -36,14 +53,23 @@ fn on_the_board(u_dc: f64) -> erl_drive::sim::scenario::Scenario {
 }
 
 #[test]
-fn the_firmwares_drive_runs_the_speed_steps_on_a_390_v_bus() {
-    // 390 V: at 100 rad/s, rated flux and 10 N·m the drive uses 96 % of
-    // u_dc/√3; the board's 1 µs dead time and 1.5 V device drop take the
-    // rest of the margin (at 380 V, u_sq saturates and the speed sags by
-    // 1-2 rad/s).
-    let (_, m) = run(&on_the_board(390.0));
-    // With the dead time the flux sags 1.5 % (0.1 % without it): within
-    // the shared 2 % bound.
+fn the_firmwares_drive_runs_the_speed_steps_on_the_ipm15b_at_390_v() {
+    // 390 V, inside the IPM15B's 400 V. With the three-shunt duty limit of
+    // the sampling window (95.5 %: dead time + Tnoise + Trise), 100 rad/s at
+    // rated flux and 10 N·m needs more than the limited voltage: the drive
+    // stays safe and tracks 50 rad/s, but sags at 100 rad/s.
+    let sc = on_the_ipm15b(390.0);
+    assert!((sc.drive.svm.duty_max - 0.955).abs() < 1e-6);
+    let (_, m) = run(&sc);
+    assert!(m.fault.is_none(), "{:?}", m.fault);
+    assert!(m.steps[0].steady_state_error_max > 1.0, "{:?}", m.steps[0]);
+    assert!(m.steps[1].steady_state_error_max < 0.05, "{:?}", m.steps[1]);
+    // Sampling the two phases with the widest low-side windows in each
+    // sector (erl_core::sensing) lifts the limit to the full duty: then the
+    // speed steps meet the shared bounds at 390 V.
+    let mut full = sc;
+    full.drive.svm.duty_max = 1.0;
+    let (_, m) = run(&full);
     common::assert_speed_steps_bounds(&m);
 }
 
@@ -51,12 +77,31 @@ fn the_firmwares_drive_runs_the_speed_steps_on_a_390_v_bus() {
 fn on_rectified_230_v_mains_the_paper_motor_is_voltage_limited_at_100_rad_s() {
     // 325 V: the back-EMF at 100 rad/s with rated flux and 10 N·m needs more
     // than u_dc/√3 per phase. The drive stays safe (no fault) but cannot
-    // hold 100 rad/s: the README says to use a 380-400 V bus for it.
-    let (_, m) = run(&on_the_board(325.0));
+    // hold 100 rad/s.
+    let (_, m) = run(&on_the_ipm15b(325.0));
     assert!(m.fault.is_none(), "{:?}", m.fault);
     assert!(m.steps[0].steady_state_error_max > 1.0, "{:?}", m.steps[0]);
     // 50 rad/s is within reach.
     assert!(m.steps[1].steady_state_error_max < 0.05, "{:?}", m.steps[1]);
+}
+
+#[test]
+fn the_ihm023v3_refuses_the_paper_motor_naming_the_currents() {
+    let sc = load("speed-steps", &[]);
+    let e = STEVAL_IHM023V3
+        .check_motor(&STEVAL_IHM023V3.drive_settings(), 100.0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("6.19 A") && e.contains("5.60 A") && e.contains("6.25 A"),
+        "{e}"
+    );
+    let mut sc = sc;
+    assert!(
+        simulated_board(&STEVAL_IHM023V3)
+            .apply(&mut sc, 100.0)
+            .is_err()
+    );
 }
 
 /// The shipped drive is written once, in erl-core: `speed-steps.toml`'s

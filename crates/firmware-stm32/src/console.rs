@@ -50,6 +50,7 @@ pub struct Console {
     telemetry_hz: u16,
     reported: Option<Fault>,
     load: LoopLoad,
+    power_ready: bool,
 }
 
 fn command_error(e: CommandError) -> &'static str {
@@ -71,7 +72,17 @@ impl Console {
             telemetry_hz: 0,
             reported: None,
             load: LoopLoad::default(),
+            power_ready: true,
         }
+    }
+
+    /// Whether the power stage may run (the bus charged and checked, the
+    /// inrush limiter bypassed: [`crate::inrush`]). While it is false, a
+    /// request to run (`m speed`, `m position`) is refused with
+    /// `err bus-not-ready`; stopping and calibrating (PWM off) are not. A
+    /// new console allows running: the firmware clears it at boot.
+    pub fn set_power_ready(&mut self, ready: bool) {
+        self.power_ready = ready;
     }
 
     /// The parameter set in use.
@@ -136,6 +147,9 @@ impl Console {
             Request::Stop | Request::Mode(ModeArg::Idle) => {
                 let r = drive.with(|d| d.command(Command::Stop));
                 Self::result(out, r);
+            }
+            Request::Mode(ModeArg::Speed | ModeArg::Position) if !self.power_ready => {
+                Self::err(out, "bus-not-ready");
             }
             Request::Mode(ModeArg::Speed) => {
                 let r = drive.with(|d| d.command(Command::Run(ControlMode::Speed)));
@@ -375,6 +389,14 @@ mod tests {
         assert_eq!(*c.settings(), before_settings);
         assert_eq!(*d.config(), before_cfg);
         assert_eq!(d.speed_reference().omega, 0.0);
+        // A bus not yet charged and checked: no run request goes through.
+        c.set_power_ready(false);
+        for line in ["m speed", "m position"] {
+            assert_eq!(ask(&mut c, &mut d, line).as_str(), "err bus-not-ready");
+            assert_eq!(d.mode(), erl_core::Mode::Idle);
+        }
+        assert_eq!(ask(&mut c, &mut d, "m idle").as_str(), "ok");
+        c.set_power_ready(true);
     }
 
     #[test]
@@ -409,7 +431,7 @@ mod tests {
         let mut out = OutLine::new();
         assert!(c.poll_fault(&mut d, &mut out));
         assert!(
-            out.starts_with("fault DcOvervoltage t=0.0002 value=5e2 limit=4.1e2"),
+            out.starts_with("fault DcOvervoltage t=0.0002 value=5e2 limit=3.5e2"),
             "{out}"
         );
         assert!(!c.poll_fault(&mut d, &mut out), "reported once");

@@ -5,7 +5,9 @@
 //! covers it:
 //! - [`protocol`]: the UART line protocol, `no_std` and allocation-free;
 //! - [`params`]: the parameters a user can get and set, by name;
-//! - [`profile`]: a board's scaling and limits as data;
+//! - [`profile`]: a board's scaling, limits and pin map as data, and the
+//!   motor-versus-board check;
+//! - [`inrush`]: the inrush limiter and the bus check that gates a start;
 //! - [`console`]: requests applied to the drive, replies, fault reports,
 //!   telemetry.
 //!
@@ -21,6 +23,7 @@ extern crate std;
 
 pub mod console;
 pub mod fmt;
+pub mod inrush;
 pub mod params;
 pub mod profile;
 pub mod protocol;

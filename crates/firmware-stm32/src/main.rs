@@ -42,7 +42,7 @@ fn panic(info: &core::panic::PanicInfo) -> ! {
 #[cfg(target_os = "none")]
 #[rtic::app(device = embassy_stm32, peripherals = false, dispatchers = [FDCAN2_IT0, FDCAN2_IT1])]
 mod app {
-    use core::sync::atomic::{AtomicU32, Ordering};
+    use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 
     use cortex_m::peripheral::DWT;
     use embassy_stm32::pac;
@@ -53,10 +53,11 @@ mod app {
     use erl_core::hal::control_period;
     use erl_core::{Drive, FaultKind, Mode};
     use firmware_stm32::console::{Console, DriveAccess, LoopLoad};
-    use firmware_stm32::hardware::board::{G474Board, NO_SAMPLE, TEMP_CODE, TEMPERATURE};
+    use firmware_stm32::hardware::board::{BUS_CODE, G474Board, NO_SAMPLE, TEMP_CODE, TEMPERATURE};
     use firmware_stm32::hardware::clock::{Clock, SYSCLK_HZ};
     use firmware_stm32::hardware::{self, init as setup_hw};
-    use firmware_stm32::profile::{BoardProfile, DEFAULT};
+    use firmware_stm32::inrush::Inrush;
+    use firmware_stm32::profile::{BoardProfile, DEFAULT, TemperatureSensor};
     use firmware_stm32::protocol::{MAX_LINE, OutLine};
     use heapless::Vec;
     use rtic_monotonics::systick::prelude::*;
@@ -64,6 +65,9 @@ mod app {
     use super::Mono;
 
     static PROFILE: BoardProfile = DEFAULT;
+    /// The bus is charged and checked and the inrush limiter bypassed: the
+    /// console lets the drive run.
+    static POWER_READY: AtomicBool = AtomicBool::new(false);
     /// Current-loop runs, for the watchdog's liveness check.
     static HEARTBEAT: AtomicU32 = AtomicU32::new(0);
     /// Cycles of the last and of the longest current-loop run.
@@ -86,6 +90,10 @@ mod app {
         console: Console,
         wdg: IndependentWatchdog<'static, embassy_stm32::peripherals::IWDG>,
         led: embassy_stm32::gpio::Output<'static>,
+        /// The inrush-limiter output.
+        icl: embassy_stm32::gpio::Flex<'static>,
+        /// Its controller.
+        inrush: Inrush,
         /// The drivers that must outlive `init` (dropping one stops it).
         _hw: setup_hw::Hardware,
     }
@@ -131,6 +139,7 @@ mod app {
             uart,
             led,
             iwdg,
+            icl,
         } = setup_hw::setup(p, &PROFILE, cx.local.tx, cx.local.rx);
 
         // The drive, validated and built before any interrupt runs.
@@ -164,9 +173,15 @@ mod app {
                 board,
                 clock: Clock::new(),
                 uart,
-                console: Console::new(&PROFILE, settings),
+                console: {
+                    let mut c = Console::new(&PROFILE, settings);
+                    c.set_power_ready(false);
+                    c
+                },
                 wdg,
                 led,
+                icl,
+                inrush: Inrush::new(&PROFILE),
                 _hw: hw,
             },
         )
@@ -255,6 +270,7 @@ mod app {
                     .as_millis()
                     .wrapping_sub(last.duration_since_epoch().as_millis()) as u64;
             last = now;
+            console.set_power_ready(POWER_READY.load(Ordering::Relaxed));
             while uart.read_ready().unwrap_or(false) {
                 let mut buf = [0u8; 32];
                 let n = uart.read(&mut buf).unwrap_or(0);
@@ -305,8 +321,8 @@ mod app {
     }
 
     /// The watchdog (petted only while the current loop runs), the LED, the
-    /// temperature conversion.
-    #[task(priority = 1, shared = [drive], local = [wdg, led])]
+    /// temperature conversion, the inrush limiter.
+    #[task(priority = 1, shared = [drive], local = [wdg, led, icl, inrush])]
     async fn supervisor(mut cx: supervisor::Context) {
         let mut last_beat = HEARTBEAT.load(Ordering::Relaxed);
         let mut tick = 0u32;
@@ -317,16 +333,29 @@ mod app {
                 cx.local.wdg.pet();
             }
             last_beat = beat;
-            // The NTC: NaN (no reading) without a sensor or before the
+            // The heatsink sensor: NaN (no reading) without a sensor or before the
             // first conversion; +∞ for a code at a rail (open or shorted
             // sensor), which trips OverTemperature.
             let code = TEMP_CODE.load(Ordering::Relaxed);
-            let t = if PROFILE.ntc.is_none() || code == NO_SAMPLE {
+            let no_sensor = PROFILE.temperature_sensor == TemperatureSensor::None;
+            let t = if no_sensor || code == NO_SAMPLE {
                 f32::NAN
             } else {
                 PROFILE.temperature(code as u16).unwrap_or(f32::INFINITY)
             };
             TEMPERATURE.store(t.to_bits(), Ordering::Relaxed);
+            // The inrush limiter: bypassed only once the bus is charged and
+            // checked; the drive may run after the relay has settled.
+            let bus = BUS_CODE.load(Ordering::Relaxed);
+            let u_dc = (bus != NO_SAMPLE).then(|| PROFILE.bus_voltage(bus as u16));
+            let inrush = &mut *cx.local.inrush;
+            inrush.step(u_dc, 10);
+            match inrush.pin_high() {
+                Some(true) => cx.local.icl.set_high(),
+                Some(false) => cx.local.icl.set_low(),
+                None => {}
+            }
+            POWER_READY.store(inrush.ready(), Ordering::Relaxed);
             // LD2: off idle, on running, 2.5 Hz blink on a fault.
             tick = tick.wrapping_add(1);
             let mode = cx.shared.drive.lock(|d| d.mode());

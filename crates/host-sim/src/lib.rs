@@ -13,6 +13,7 @@
 /// The simulated board (erl-core's hardware traits over im-plant), shared
 /// with the PIL image.
 pub use closed_loop::board;
+pub mod board_profile;
 pub mod compare;
 pub mod faults;
 pub mod metrics;

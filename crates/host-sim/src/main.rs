@@ -26,6 +26,8 @@ struct Cli {
 enum Cmd {
     /// List the built-in scenarios.
     List,
+    /// Print every board profile as one JSON object per line.
+    Boards,
     /// Run a scenario (a built-in name or a TOML file).
     Run {
         /// Scenario name or path.
@@ -94,6 +96,12 @@ fn main() -> ExitCode {
 fn real_main() -> Result<(), String> {
     let cli = Cli::parse();
     match cli.command {
+        Cmd::Boards => {
+            for line in host_sim::board_profile::boards_lines() {
+                println!("{line}");
+            }
+            Ok(())
+        }
         Cmd::List => {
             for (name, desc) in scenario::list() {
                 println!("{name:<26} {desc}");

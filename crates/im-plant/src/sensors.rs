@@ -65,7 +65,9 @@ impl Adc {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct CurrentSensorParams {
-    /// Nominal transresistance: shunt × amplifier gain (V/A).
+    /// Nominal transresistance: shunt × amplifier gain (V/A), signed: negative
+    /// when the code falls as the phase current rises (low-side shunts into
+    /// a non-inverting amplifier, as on ST's three-shunt boards).
     pub gain: f64,
     /// Relative gain error of this channel (e.g. 0.01 for +1 %).
     pub gain_error: f64,
@@ -95,7 +97,12 @@ impl CurrentSensorParams {
     pub fn validate(&self) -> Result<(), PlantParamError> {
         self.adc
             .validate("current_sensor.adc.v_ref", "current_sensor.adc.bits")?;
-        positive("current_sensor.gain", self.gain)?;
+        check(
+            "current_sensor.gain",
+            self.gain,
+            self.gain != 0.0,
+            "finite and non-zero (negative for an inverting sense)",
+        )?;
         check(
             "current_sensor.gain_error",
             self.gain_error,

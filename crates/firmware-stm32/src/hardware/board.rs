@@ -23,6 +23,9 @@ pub static TEMPERATURE: AtomicU32 = AtomicU32::new(0x7fc0_0000);
 /// The latest raw temperature code, for the supervisor; [`NO_SAMPLE`] until
 /// the first conversion.
 pub static TEMP_CODE: AtomicU32 = AtomicU32::new(NO_SAMPLE);
+/// The latest raw bus-voltage code, for the supervisor's inrush control;
+/// [`NO_SAMPLE`] until the first conversion.
+pub static BUS_CODE: AtomicU32 = AtomicU32::new(NO_SAMPLE);
 /// [`TEMP_CODE`] before the first conversion.
 pub const NO_SAMPLE: u32 = u32::MAX;
 
@@ -86,6 +89,7 @@ impl G474Board {
                 u_dc: u,
             };
             TEMP_CODE.store(t as u32, Ordering::Relaxed);
+            BUS_CODE.store(u as u32, Ordering::Relaxed);
         } else {
             self.samples.ok = false;
         }
@@ -180,13 +184,17 @@ impl FaultInput for G474Board {
         let tim = pac::TIM1;
         // BIF set is a trip this period even if the interrupt did not run
         // (it was disarmed) and the input has released since.
-        let latched = tim.sr().read().bif(0);
+        // Break 1 (PA6) and break 2 (PA11) alike.
+        let sr = tim.sr().read();
+        let latched = sr.bif(0) || sr.bif(1);
         let active = if latched {
             tim.sr().write(|w| {
                 w.0 = !0;
                 w.set_bif(0, false);
+                w.set_bif(1, false);
             });
-            tim.sr().read().bif(0)
+            let sr = tim.sr().read();
+            sr.bif(0) || sr.bif(1)
         } else {
             false
         };

@@ -5,7 +5,7 @@
 //! the UART, the LED. The watchdog is started last, by the caller.
 
 use embassy_stm32::adc::{Adc, AdcChannel, AdcConfig, Exten, InjectedAdc, SampleTime};
-use embassy_stm32::gpio::{AfType, Flex, Level, Output, OutputType, Pull, Speed};
+use embassy_stm32::gpio::{AfType, Flex, Input, Level, Output, OutputType, Pull, Speed};
 use embassy_stm32::interrupt::{self, InterruptExt, Priority};
 use embassy_stm32::peripherals::{ADC1, ADC2, IWDG, LPUART1, TIM1, TIM2};
 use embassy_stm32::time::Hertz;
@@ -15,13 +15,20 @@ use embassy_stm32::timer::complementary_pwm::{
 use embassy_stm32::timer::low_level::{CountingMode, FilterValue};
 use embassy_stm32::timer::qei::{Qei, QeiMode};
 use embassy_stm32::timer::simple_pwm::PwmPin;
-use embassy_stm32::timer::{BkIn1, BreakInputPin, Channel};
+use embassy_stm32::timer::{BkIn1, BkIn2, BreakInputPin, Channel};
 use embassy_stm32::usart::{self, BufferedUart};
 use embassy_stm32::{Peri, Peripherals, bind_interrupts, pac, triggers};
 
 use super::clock::SYSCLK_HZ;
 use super::pins::{ADC1_RANKS, ADC2_RANKS};
-use crate::profile::BoardProfile;
+use crate::profile::{BoardProfile, DEFAULT, IHM09M1_ON_NUCLEO_G474RE};
+
+// `setup` wires exactly this routing: the profile the image is built with
+// must name it.
+const _: () = assert!(
+    DEFAULT.pins.same(&IHM09M1_ON_NUCLEO_G474RE),
+    "the board profile's pin map is not the routing hw::init implements"
+);
 
 bind_interrupts!(
     /// The UART's interrupt, serviced by embassy's buffered driver.
@@ -67,8 +74,12 @@ pub struct Hardware {
     pub adc2: InjectedAdc<'static, ADC2, ADC2_RANKS>,
     /// TIM2 in encoder mode.
     pub encoder: Qei<'static, TIM2>,
-    /// The break-input pin, held in its alternate function.
-    pub break_pin: Flex<'static>,
+    /// The break-input pins (TIM1_BKIN on PA6, TIM1_BKIN2 on PA11), held in
+    /// their alternate function.
+    pub break_pins: [Flex<'static>; 2],
+    /// PB12–PB15: inputs with pull-ups, never driven (a previous routing
+    /// drove PB13–PB15; ST's Nucleo-64 shields put a break line on PB14).
+    pub held: [Input<'static>; 4],
     /// TIM1's auto-reload value.
     pub arr: u16,
 }
@@ -84,6 +95,9 @@ pub struct Setup {
     pub led: Output<'static>,
     /// The independent watchdog, not started.
     pub iwdg: Peri<'static, IWDG>,
+    /// The inrush-limiter output (PC10) at its limiting level, or an input
+    /// without pull if the profile has no limiter in use.
+    pub icl: Flex<'static>,
 }
 
 /// Waits for TIM1's next update event (busy, with a bound far above one
@@ -144,11 +158,11 @@ pub fn setup(
     let mut pwm = ComplementaryPwm::new(
         p.TIM1,
         Some(PwmPin::new(p.PA8, OutputType::PushPull)),
-        Some(ComplementaryPwmPin::new(p.PB13, OutputType::PushPull)),
+        Some(ComplementaryPwmPin::new(p.PA7, OutputType::PushPull)),
         Some(PwmPin::new(p.PA9, OutputType::PushPull)),
-        Some(ComplementaryPwmPin::new(p.PB14, OutputType::PushPull)),
+        Some(ComplementaryPwmPin::new(p.PB0, OutputType::PushPull)),
         Some(PwmPin::new(p.PA10, OutputType::PushPull)),
-        Some(ComplementaryPwmPin::new(p.PB15, OutputType::PushPull)),
+        Some(ComplementaryPwmPin::new(p.PB1, OutputType::PushPull)),
         None,
         None,
         Hertz::hz(profile.pwm_hz),
@@ -202,20 +216,30 @@ pub fn setup(
     pwm.set_repetition_counter(1);
     tim.cnt().write(|w| w.set_cnt(0));
     tim.egr().write(|w| w.set_ug(true));
-    // The break input: PB12 in its TIM1_BKIN function, active low, filtered.
-    let af = BreakInputPin::<TIM1, BkIn1>::af_num(&*p.PB12);
-    let mut break_pin = Flex::new(p.PB12);
-    break_pin.set_as_af_unchecked(af, AfType::input(Pull::Up));
+    // The break inputs: PA6 as TIM1_BKIN (AF6) and PA11 as TIM1_BKIN2
+    // (AF12), both active low with pull-ups and filtered. Which of them the
+    // adapter routes MC connector pin 1 to is not confirmed; a low on
+    // either clears MOE.
+    let af1 = BreakInputPin::<TIM1, BkIn1>::af_num(&*p.PA6);
+    let mut bkin = Flex::new(p.PA6);
+    bkin.set_as_af_unchecked(af1, AfType::input(Pull::Up));
+    let af2 = BreakInputPin::<TIM1, BkIn2>::af_num(&*p.PA11);
+    let mut bkin2 = Flex::new(p.PA11);
+    bkin2.set_as_af_unchecked(af2, AfType::input(Pull::Up));
     pwm.set_break_input_pin_enable(true);
     pwm.set_break_polarity(BreakInputPolarity::ACTIVE_LOW);
     pwm.set_break_filter(FilterValue::FDTS_DIV8_N8);
+    pwm.set_break2_polarity(BreakInputPolarity::ACTIVE_LOW);
+    pwm.set_break2_filter(FilterValue::FDTS_DIV8_N8);
+    pwm.set_break2_enable(true);
     pwm.set_automatic_output_enable(false);
     pwm.set_break_enable(true);
-    // Clear a pending break flag (rc_w0: write 0 to BIF only), enable its
-    // interrupt.
+    // Clear pending break flags (rc_w0: write 0 to BIF and B2IF only),
+    // enable the break interrupt (both flags raise it).
     tim.sr().write(|w| {
         w.0 = !0;
         w.set_bif(0, false);
+        w.set_bif(1, false);
     });
     tim.dier().modify(|w| w.set_bie(true));
     pwm.enable(Channel::Ch1);
@@ -275,6 +299,28 @@ pub fn setup(
     };
     interrupt::LPUART1.set_priority(Priority::P13);
 
+    // The inrush limiter (MC connector "NTC bypass relay"): at its active,
+    // limiting level from the start; the supervisor bypasses it once the
+    // bus is charged and checked (`crate::inrush`).
+    let mut icl = Flex::new(p.PC10);
+    match profile.inrush {
+        Some(i) => {
+            if i.active_low {
+                icl.set_low();
+            } else {
+                icl.set_high();
+            }
+            icl.set_as_output(Speed::Low);
+        }
+        None => icl.set_as_input(Pull::None),
+    }
+    let held = [
+        Input::new(p.PB12, Pull::Up),
+        Input::new(p.PB13, Pull::Up),
+        Input::new(p.PB14, Pull::Up),
+        Input::new(p.PB15, Pull::Up),
+    ];
+
     let led = Output::new(p.PA5, Level::Low, Speed::Low);
     Setup {
         hw: Hardware {
@@ -282,11 +328,13 @@ pub fn setup(
             adc1,
             adc2,
             encoder,
-            break_pin,
+            break_pins: [bkin, bkin2],
+            held,
             arr,
         },
         uart,
         led,
         iwdg: p.IWDG,
+        icl,
     }
 }
