@@ -65,6 +65,7 @@ pub mod observer;
 pub mod pi;
 pub mod position;
 pub mod reaching;
+pub mod sensing;
 pub mod speed;
 pub mod svm;
 pub mod time;
