@@ -100,8 +100,8 @@ impl CurrentSensorParams {
         check(
             "current_sensor.gain",
             self.gain,
-            self.gain != 0.0,
-            "finite and non-zero (negative for an inverting sense)",
+            self.gain != 0.0 && self.gain.abs() <= 100.0,
+            "non-zero, |gain| <= 100 V/A (negative for an inverting sense)",
         )?;
         check(
             "current_sensor.gain_error",
