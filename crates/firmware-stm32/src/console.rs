@@ -17,7 +17,7 @@ use erl_core::{
 
 use crate::fmt::{fixed, sci};
 use crate::params::ParamId;
-use crate::profile::BoardProfile;
+use crate::profile::{BoardMismatch, BoardProfile};
 use crate::protocol::{self, ModeArg, OutLine, ProtoError, Request};
 
 /// Access to the drive, for the duration of a closure.
@@ -51,6 +51,40 @@ pub struct Console {
     reported: Option<Fault>,
     load: LoopLoad,
     power_ready: bool,
+}
+
+/// `err board …`: what the motor needs and what the board allows.
+fn board_err(out: &mut OutLine, e: &BoardMismatch) {
+    let _ = match *e {
+        BoardMismatch::Magnetizing {
+            i_sd,
+            i_board,
+            i_hw_trip,
+        } => write!(
+            out,
+            "err board i_sd={i_sd:.2}A exceeds limit={i_board:.2}A (hw trip {i_hw_trip:.2}A)"
+        ),
+        BoardMismatch::Current {
+            i_sd,
+            i_sq,
+            i_peak,
+            i_board,
+            i_sq_allowed,
+            ..
+        } => write!(
+            out,
+            "err board i_peak={i_peak:.2}A (i_sd={i_sd:.2}A i_sq={i_sq:.2}A) exceeds \
+             limit={i_board:.2}A: speed.i_sq_max <= {i_sq_allowed:.2}"
+        ),
+        BoardMismatch::Voltage {
+            omega_m,
+            u_dc_needed,
+            u_dc_board,
+        } => write!(
+            out,
+            "err board u_dc={u_dc_needed:.0}V needed at {omega_m:.1}rad/s exceeds limit={u_dc_board:.0}V"
+        ),
+    };
 }
 
 fn command_error(e: CommandError) -> &'static str {
@@ -150,6 +184,25 @@ impl Console {
             }
             Request::Mode(ModeArg::Speed | ModeArg::Position) if !self.power_ready => {
                 Self::err(out, "bus-not-ready");
+            }
+            // The motor-versus-board check: a motor whose magnetizing plus
+            // torque current does not fit the board never runs on it.
+            Request::Mode(ModeArg::Speed | ModeArg::Position)
+                if self.profile.check_motor(&self.settings, 0.0).is_err() =>
+            {
+                if let Err(e) = self.profile.check_motor(&self.settings, 0.0) {
+                    board_err(out, &e);
+                }
+            }
+            // A speed the board's bus cannot reach with this motor (one the
+            // drive accepts at all: beyond its overspeed limit it answers).
+            Request::SpeedRef(v)
+                if v.abs() <= self.settings.limits.omega_max
+                    && self.profile.check_motor(&self.settings, v.abs()).is_err() =>
+            {
+                if let Err(e) = self.profile.check_motor(&self.settings, v.abs()) {
+                    board_err(out, &e);
+                }
             }
             Request::Mode(ModeArg::Speed) => {
                 let r = drive.with(|d| d.command(Command::Run(ControlMode::Speed)));
@@ -310,13 +363,45 @@ fn fault_text(out: &mut OutLine, f: &Fault) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::profile::DEFAULT;
+    use crate::profile::{BoardProfile, STEVAL_IHM023V3 as DEFAULT_IHM023V3, STEVAL_IPM15B};
     use erl_core::{Instant, Measurements, Mode};
 
+    /// The paper's motor on the board that can drive it.
     fn setup() -> (Console, Drive) {
-        let s = DEFAULT.drive_settings();
+        on(&STEVAL_IPM15B)
+    }
+
+    fn on(p: &'static BoardProfile) -> (Console, Drive) {
+        let s = p.drive_settings();
         let d = Drive::new(s.try_build().unwrap());
-        (Console::new(&DEFAULT, s), d)
+        (Console::new(p, s), d)
+    }
+
+    #[test]
+    fn a_motor_the_board_cannot_drive_never_runs() {
+        // The paper's motor on the STEVAL-IHM023V3: refused, naming both
+        // currents.
+        let (mut c, mut d) = on(&DEFAULT_IHM023V3);
+        let r = ask(&mut c, &mut d, "m speed");
+        assert_eq!(
+            r.as_str(),
+            "err board i_sd=6.19A exceeds limit=5.60A (hw trip 6.25A)"
+        );
+        assert_eq!(d.mode(), Mode::Idle);
+        // On the IPM15B it runs; 150 rad/s needs more than its 400 V bus.
+        let (mut c, mut d) = setup();
+        assert_eq!(ask(&mut c, &mut d, "m speed").as_str(), "ok");
+        let r = ask(&mut c, &mut d, "r s 150");
+        assert!(r.starts_with("err board u_dc="), "{r}");
+        assert!(r.ends_with("exceeds limit=400V"), "{r}");
+        assert_eq!(d.speed_reference().omega, 0.0);
+        assert_eq!(ask(&mut c, &mut d, "r s -100").as_str(), "ok");
+        // A torque-current limit beyond the board: refused with the limit
+        // that fits.
+        let (mut c, mut d) = setup();
+        assert_eq!(ask(&mut c, &mut d, "s speed.i_sq_max 12").as_str(), "ok");
+        let r = ask(&mut c, &mut d, "m speed");
+        assert!(r.ends_with("speed.i_sq_max <= 9.57"), "{r}");
     }
 
     fn ask(c: &mut Console, d: &mut Drive, line: &str) -> OutLine {
@@ -427,11 +512,11 @@ mod tests {
             ..Default::default()
         };
         d.step(&m(0, 300.0)).unwrap();
-        let _ = d.step(&m(1, 500.0)); // above this board's 410 V
+        let _ = d.step(&m(1, 500.0)); // above this board's 400 V
         let mut out = OutLine::new();
         assert!(c.poll_fault(&mut d, &mut out));
         assert!(
-            out.starts_with("fault DcOvervoltage t=0.0002 value=5e2 limit=3.5e2"),
+            out.starts_with("fault DcOvervoltage t=0.0002 value=5e2 limit=4e2"),
             "{out}"
         );
         assert!(!c.poll_fault(&mut d, &mut out), "reported once");

@@ -185,7 +185,10 @@ fn steval_ipm15b_converts_as_st_documents() {
     assert_eq!(STEVAL_IPM15B.u_dc_max, 400.0);
     // Both driver inputs "Active high".
     assert_eq!(
-        [STEVAL_IPM15B.low_side_active_low, STEVAL_IHM023V3.low_side_active_low],
+        [
+            STEVAL_IPM15B.low_side_active_low,
+            STEVAL_IHM023V3.low_side_active_low
+        ],
         [false, true]
     );
 }
