@@ -192,6 +192,55 @@ impl BusSensorParams {
     }
 }
 
+/// Ringing of a low-side shunt reading after its switch turns on: the
+/// board's T_noise + T_rise. A sample taken less than `settle` after the
+/// low side started conducting reads `amplitude` (A) off, decaying linearly
+/// to zero at `settle`; later samples are clean.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct EdgeRinging {
+    /// Error at the edge (A).
+    pub amplitude: f64,
+    /// Ringing plus amplifier settling (s).
+    pub settle: f64,
+}
+
+impl EdgeRinging {
+    /// The reading's error (A) `since_edge` seconds after the low side turned
+    /// on (negative: the sample precedes the edge, the shunt carries nothing
+    /// valid, the full amplitude).
+    pub fn error(&self, since_edge: f64) -> f64 {
+        if since_edge >= self.settle {
+            0.0
+        } else if since_edge <= 0.0 {
+            self.amplitude
+        } else {
+            self.amplitude * (1.0 - since_edge / self.settle)
+        }
+    }
+
+    /// How long the low side of a leg with high-side duty `duty` has
+    /// conducted at the counter peak of centre-aligned PWM with period
+    /// `t_s` (s) and dead time `dead_time` (s): (1 − d)·T/2 − t_dead.
+    pub fn since_low_side_on(duty: f64, t_s: f64, dead_time: f64) -> f64 {
+        (1.0 - duty) * 0.5 * t_s - dead_time
+    }
+}
+
+impl CurrentSensorParams {
+    /// [`sample`](Self::sample) of a reading taken `since_edge` seconds after
+    /// the low side turned on, with the board's edge ringing.
+    pub fn sample_after_edge(
+        &self,
+        i: f64,
+        since_edge: f64,
+        ringing: &EdgeRinging,
+        rng: &mut Rng,
+    ) -> AdcCode {
+        self.sample(i + ringing.error(since_edge), rng)
+    }
+}
+
 /// An incremental quadrature encoder with an index pulse.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -247,5 +296,39 @@ impl EncoderParams {
     pub fn index_pulses(&self, theta: f64) -> i64 {
         libm::floor((theta - self.index_angle) / core::f64::consts::TAU) as i64
             - libm::floor(-self.index_angle / core::f64::consts::TAU) as i64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sample_inside_the_settling_window_rings() {
+        // STEVAL-IHM023V3-like: T_noise + T_rise = 4 µs, 1 µs dead time,
+        // 5 kHz; 0.255 V/A inverted sense around 1.705 V.
+        let r = EdgeRinging {
+            amplitude: 3.0,
+            settle: 4e-6,
+        };
+        let s = CurrentSensorParams {
+            gain: -0.255,
+            bias: 1.705,
+            ..CurrentSensorParams::IDEAL_33A
+        };
+        let mut rng = Rng::new(7);
+        // d = 0.97: 0.03·100 µs − 1 µs = 2 µs after the edge: half the
+        // amplitude, 1.5 A off.
+        let since = EdgeRinging::since_low_side_on(0.97, 2e-4, 1e-6);
+        assert!((since - 2e-6).abs() < 1e-12);
+        let read = s.nominal_amps(s.sample_after_edge(5.0, since, &r, &mut rng));
+        assert!((read - 6.5).abs() < 0.01, "{read}");
+        // d = 0.9: 9 µs, clean (within a code).
+        let since = EdgeRinging::since_low_side_on(0.9, 2e-4, 1e-6);
+        let read = s.nominal_amps(s.sample_after_edge(5.0, since, &r, &mut rng));
+        assert!((read - 5.0).abs() < 0.004, "{read}");
+        // The inverted sense: more current, a lower code.
+        assert!(s.sample(1.0, &mut rng).0 < s.sample(0.0, &mut rng).0);
+        assert_eq!(r.error(-1e-6), 3.0);
     }
 }
