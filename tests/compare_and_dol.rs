@@ -6,14 +6,14 @@ mod common;
 use common::load;
 use erl_drive::plant::machine::MachineParams;
 use erl_drive::plant::steady_state::EquivalentCircuit;
+use erl_drive::sim::compare::Variant;
 use erl_drive::sim::metrics::{self, Metrics};
 use erl_drive::sim::sim::{run_dol, run_drive};
 
-fn variant(base: &str, set: &[(&str, &str)], name: &str) -> Metrics {
+fn variant(base: &str, set: &[(&str, &str)], name: Variant) -> Metrics {
     let sc = load(base, set);
-    let v = erl_drive::sim::compare::variant(&sc, name).unwrap();
-    let vs = sc.variant(&v).unwrap();
-    let m = metrics::compute(&vs, &run_drive(&vs));
+    let vs = name.apply(&sc).unwrap();
+    let m = metrics::compute(&vs, &run_drive(&vs).expect("the scenario runs"));
     eprintln!("[{name}] {}", metrics::table(&m));
     m
 }
@@ -29,7 +29,10 @@ fn reach(m: &Metrics) -> f64 {
 fn erl_chatters_less_than_conventional_smc_at_the_same_reaching_time() {
     // The conventional gains reach in the ERL's time (10) = (15) from the
     // scenario's |S₀| (100 rad/s on S_Ω, 7 A on S_q): the paper's comparison.
-    for (smc, erl) in [("smc-sign", "erl-sign"), ("smc-sat", "erl-sat")] {
+    for (smc, erl) in [
+        (Variant::SmcSign, Variant::ErlSign),
+        (Variant::SmcSat, Variant::ErlSat),
+    ] {
         let a = variant("compare-smc", &[], smc);
         let b = variant("compare-smc", &[], erl);
         assert!(a.fault.is_none() && b.fault.is_none());
@@ -68,8 +71,8 @@ fn with_the_same_k_the_erl_is_no_better() {
     // chattering is within 10 % of conventional SMC's (it is not lower: the
     // gain near the surface is the same k). README, "Results".
     let set = [("compare.conventional_gain", "\"same-k\"")];
-    let a = variant("compare-smc", &set, "smc-sat");
-    let b = variant("compare-smc", &set, "erl-sat");
+    let a = variant("compare-smc", &set, Variant::SmcSat);
+    let b = variant("compare-smc", &set, Variant::ErlSat);
     assert!(reach(&b) <= reach(&a) + 2e-4);
     let r = b.chattering.tv_u_sq / a.chattering.tv_u_sq;
     assert!(r > 0.9 && r < 1.1, "TV ratio {r}");
@@ -77,8 +80,8 @@ fn with_the_same_k_the_erl_is_no_better() {
 
 #[test]
 fn the_pi_cascade_is_the_smoothest_but_overshoots() {
-    let pi = variant("compare-smc", &[], "pi");
-    let erl = variant("compare-smc", &[], "erl-sat");
+    let pi = variant("compare-smc", &[], Variant::Pi);
+    let erl = variant("compare-smc", &[], Variant::ErlSat);
     assert!(pi.fault.is_none());
     assert!(pi.chattering.tv_u_sq < erl.chattering.tv_u_sq);
     assert!(pi.worst_overshoot > 3.0 * erl.worst_overshoot);
@@ -88,7 +91,7 @@ fn the_pi_cascade_is_the_smoothest_but_overshoots() {
 #[test]
 fn dol_matches_the_equivalent_circuit() {
     let sc = load("dol", &[]);
-    let rows = run_dol(&sc);
+    let rows = run_dol(&sc).expect("the scenario runs");
     // Columns: t, u_a, u_b, u_c, i_a, i_b, i_c, ψ_rα, ψ_rβ, Ω, θ, T_e, T_L.
     let at = |t: f64| rows.iter().find(|r| (r[0] - t).abs() < 5e-5).unwrap();
     let ec = EquivalentCircuit::new(MachineParams::PAPER);

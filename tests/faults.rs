@@ -17,7 +17,15 @@ fn every_injected_fault_is_detected_safe_latched_and_cleared() {
             r.detection
         );
         if !r.failures.is_empty() {
-            failed.push(format!("{}: {}", r.fault, r.failures.join("; ")));
+            failed.push(format!(
+                "{}: {}",
+                r.fault,
+                r.failures
+                    .iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ));
         }
     }
     assert!(failed.is_empty(), "{failed:#?}");

@@ -26,10 +26,10 @@ fn on_the_board(u_dc: f64) -> erl_drive::sim::scenario::Scenario {
             ("controller.limits.u_dc_min", &p.u_dc_min.to_string()),
         ],
     );
-    sc.drive = DEFAULT.drive_settings();
+    sc.case.drive = DEFAULT.drive_settings();
     assert_eq!(
-        sc.drive.encoder_counts_per_rev,
-        4 * sc.encoder.lines,
+        sc.case.drive.encoder_counts_per_rev,
+        4 * sc.case.encoder.lines,
         "the scenario's encoder is the board's"
     );
     sc
@@ -65,6 +65,6 @@ fn on_rectified_230_v_mains_the_paper_motor_is_voltage_limited_at_100_rad_s() {
 #[test]
 fn the_speed_steps_controller_is_the_shipped_digital_drive() {
     let sc = load("speed-steps", &[]);
-    let digital = erl_drive::core::DriveSettings::digital(sc.drive.t_s);
-    assert_eq!(sc.drive, digital);
+    let digital = erl_drive::core::DriveSettings::digital(sc.case.drive.t_s);
+    assert_eq!(sc.case.drive, digital);
 }

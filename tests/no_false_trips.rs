@@ -12,11 +12,11 @@ use erl_drive::sim::sim::run_drive;
 use erl_drive::sim::sweep;
 
 fn no_fault(sc: &Scenario) {
-    let r = run_drive(sc);
+    let r = run_drive(sc).expect("the scenario runs");
     assert!(
         r.fault.is_none(),
         "{}: false trip {:?}",
-        sc.file.name,
+        sc.meta.name,
         r.fault
     );
 }
@@ -37,7 +37,7 @@ fn the_papers_scenarios_do_not_trip() {
     ] {
         let sc = load(name, &[]);
         no_fault(&sc);
-        for v in &sc.file.variants {
+        for v in &sc.meta.variants {
             no_fault(&sc.variant(v).unwrap());
         }
     }
@@ -46,9 +46,8 @@ fn the_papers_scenarios_do_not_trip() {
 #[test]
 fn no_controller_variant_trips() {
     let sc = load("compare-smc", &[]);
-    for name in erl_drive::sim::compare::VARIANTS {
-        let v = erl_drive::sim::compare::variant(&sc, name).unwrap();
-        no_fault(&sc.variant(&v).unwrap());
+    for v in erl_drive::sim::compare::VARIANTS {
+        no_fault(&v.apply(&sc).unwrap());
     }
 }
 
@@ -60,7 +59,7 @@ fn the_monte_carlo_sweep_has_zero_false_trips() {
     );
     let (_, scenarios) = sweep::load(path).unwrap();
     assert_eq!(scenarios.len(), 1000);
-    let rows = sweep::run(scenarios, 1.0, || {});
+    let rows = sweep::run(scenarios, 1.0, || {}).unwrap();
     let tripped: Vec<_> = rows
         .iter()
         .filter(|r| r.metrics.fault.is_some())

@@ -58,7 +58,7 @@ fn max_diff(a: &[Row], b: &[Row], f: impl Fn(&Row) -> f64) -> f64 {
 
 fn compare(name: &str) -> (metrics::Metrics, metrics::Metrics) {
     let sc = common::load(name, &[]);
-    let host = run_drive(&sc);
+    let host = run_drive(&sc).expect("the scenario runs");
     let pil = pil_rows(name);
     assert_eq!(pil.len(), host.rows.len(), "periods");
     let first_mode_change = pil

@@ -71,7 +71,7 @@ fn rr_step_in_position_mode() {
 
 fn variants(name: &str) -> Vec<(String, erl_drive::sim::metrics::Metrics)> {
     let sc = load(name, &[]);
-    sc.file
+    sc.meta
         .variants
         .iter()
         .map(|v| {

@@ -15,7 +15,7 @@ pub fn load(name: &str, set: &[(&str, &str)]) -> Scenario {
 }
 
 pub fn run(sc: &Scenario) -> (DriveRun, Metrics) {
-    let r = run_drive(sc);
+    let r = run_drive(sc).expect("the scenario runs");
     let m = metrics::compute(sc, &r);
     eprintln!("{}", metrics::table(&m));
     (r, m)

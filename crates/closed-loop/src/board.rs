@@ -66,8 +66,63 @@ pub struct HostBoard {
     pub stuck_leg: Option<(usize, f64)>,
 }
 
-/// Counts per revolution in the exact setting.
-pub const EXACT_COUNTS_PER_REV: f64 = (1u64 << 24) as f64;
+/// Counts per revolution of the exact position in the ideal setting (2²⁴).
+pub const EXACT_COUNTS_PER_REV: u32 = 1 << 24;
+
+/// How the drive samples the plant: the one switch between the paper's
+/// continuous setting and a real digital drive. The board implements it
+/// ([`Sampling::sensing`], [`Sampling::delayed`]), and the drive settings
+/// it implies are set here ([`Sampling::configure`]), so the two cannot
+/// disagree.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sampling {
+    /// The paper's continuous setting emulated: the controller at the plant
+    /// step, no delay, exact currents, speed and position.
+    Ideal,
+    /// A real digital drive: control at the PWM rate, sampled currents
+    /// through the ADC model, encoder counts, one-period delay.
+    Digital,
+}
+
+impl Sampling {
+    /// The drive settings this mode fixes, as (key, what it is set to):
+    /// a scenario may not set them itself.
+    pub const IDEAL_OVERRIDES: [(&'static str, &'static str); 2] = [
+        ("encoder_counts_per_rev", "2^24, the exact position"),
+        ("speed_source", "the exact speed"),
+    ];
+
+    /// How the board measures in this mode.
+    pub const fn sensing(self) -> Sensing {
+        match self {
+            Self::Ideal => Sensing::Exact,
+            Self::Digital => Sensing::Sampled,
+        }
+    }
+
+    /// Whether the duties apply one period after they are written.
+    pub const fn delayed(self) -> bool {
+        matches!(self, Self::Digital)
+    }
+
+    /// Sets what this mode implies in the drive's settings: the computation
+    /// delay, and in the ideal setting the exact speed and the 2²⁴-count
+    /// position the board delivers.
+    pub fn configure(self, d: &mut erl_core::DriveSettings) {
+        match self {
+            Self::Ideal => {
+                d.delay = erl_core::ComputationDelay::None;
+                d.speed_source = erl_core::SpeedSource::Sensor;
+                d.encoder_counts_per_rev = EXACT_COUNTS_PER_REV;
+            }
+            Self::Digital => {
+                d.delay = erl_core::ComputationDelay::OnePeriod;
+                d.speed_source = erl_core::SpeedSource::Observer;
+            }
+        }
+    }
+}
 
 impl HostBoard {
     /// Runs the plant over one period of `t_s` seconds with the duties that
@@ -123,7 +178,7 @@ impl PositionEncoder for HostBoard {
         let th = self.plant.position();
         Some(match self.sensing {
             Sensing::Exact => {
-                let c = libm::floor(th / core::f64::consts::TAU * EXACT_COUNTS_PER_REV);
+                let c = libm::floor(th / core::f64::consts::TAU * EXACT_COUNTS_PER_REV as f64);
                 c as i64 as u32
             }
             Sensing::Sampled => self.encoder.count(th),

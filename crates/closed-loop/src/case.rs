@@ -10,18 +10,26 @@
 //! each instant. The loop in [`crate::run`] needs nothing else, so host-sim
 //! and the PIL image run the same code on the same data.
 
-use erl_core::{ControlMode, DriveSettings};
-use heapless::Vec;
+use erl_core::{ControlMode, DriveSettings, ParamError};
+use im_plant::PlantParamError;
 use im_plant::inverter::InverterParams;
 use im_plant::machine::MachineParams;
 use im_plant::plant::{MechanicsParams, PlantParams};
 use im_plant::sensors::{BusSensorParams, CurrentSensorParams, EncoderParams};
 use serde::{Deserialize, Serialize};
 
-/// Most steps in a reference or load profile.
+pub use crate::board::Sampling;
+
+/// Most steps in a reference or load profile of a [`Case`] with fixed
+/// capacity (the PIL image's).
 pub const MAX_STEPS: usize = 32;
-/// Most parameter events.
+/// Most parameter events of a [`Case`] with fixed capacity.
 pub const MAX_EVENTS: usize = 16;
+
+/// The profile of a case with fixed capacity.
+pub type Steps = heapless::Vec<Step, MAX_STEPS>;
+/// The events of a case with fixed capacity.
+pub type Events = heapless::Vec<Event, MAX_EVENTS>;
 /// The largest encoded case (bytes).
 pub const MAX_ENCODED: usize = 8192;
 
@@ -58,8 +66,13 @@ pub enum Start {
 }
 
 /// One closed-loop run.
+///
+/// The profiles and events are any slice-like storage: the PIL image holds
+/// them in fixed-capacity [`heapless::Vec`]s (the default parameters), the
+/// host in `std` vectors of any length. Both encode to the same postcard
+/// bytes (a length, then the elements).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Case {
+pub struct Case<S = Steps, E = Events> {
     /// Control period (s).
     pub t_s: f64,
     /// Periods to run.
@@ -80,32 +93,107 @@ pub struct Case {
     pub bus_sensor: BusSensorParams,
     /// The encoder.
     pub encoder: EncoderParams,
-    /// Digital drive: sampled sensors and one period of computation delay;
-    /// otherwise exact measurements applied at once (the paper's setting).
-    pub digital: bool,
+    /// How the drive samples the plant.
+    pub sampling: Sampling,
     /// Seed of the sensor noise.
     pub seed: u64,
     /// Reference (rad/s or rad).
-    pub reference: Vec<Step, MAX_STEPS>,
+    pub reference: S,
     /// Load torque t0 (N·m).
-    pub load: Vec<Step, MAX_STEPS>,
+    pub load: S,
     /// Plant changes, in time order.
-    pub events: Vec<Event, MAX_EVENTS>,
+    pub events: E,
 }
 
 /// Why a case cannot run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum CaseError {
     /// The bytes are not a case (postcard).
     Decode,
     /// The case does not fit [`MAX_ENCODED`] bytes.
     Encode,
-    /// The plant rejected a parameter set (initial or from an event).
-    Plant,
+    /// A profile or the event list is longer than a fixed-capacity case
+    /// holds.
+    Capacity {
+        /// `reference`, `load` or `events`.
+        what: &'static str,
+        /// Its length.
+        len: usize,
+        /// The capacity.
+        max: usize,
+    },
+    /// The plant rejected a parameter set (initial, from event `event`, or
+    /// a load step).
+    Plant {
+        /// The index of the event in time order, `None` for the initial
+        /// parameters or a load step.
+        event: Option<usize>,
+        /// The refused parameter.
+        error: PlantParamError,
+    },
     /// The drive's settings do not build.
-    Drive,
+    Drive(ParamError),
     /// The drive refused the start command.
     Start,
+}
+
+impl CaseError {
+    pub(crate) fn plant(error: PlantParamError) -> Self {
+        Self::Plant { event: None, error }
+    }
+}
+
+impl core::fmt::Display for CaseError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Decode => f.write_str("the bytes are not a case"),
+            Self::Encode => write!(f, "the case does not fit {MAX_ENCODED} bytes"),
+            Self::Capacity { what, len, max } => {
+                write!(f, "{what}: {len} entries, this target holds at most {max}")
+            }
+            Self::Plant {
+                event: Some(k),
+                error,
+            } => write!(f, "event {k}: {error}"),
+            Self::Plant { event: None, error } => write!(f, "{error}"),
+            Self::Drive(e) => write!(f, "{e}"),
+            Self::Start => f.write_str("the drive refused the start command"),
+        }
+    }
+}
+
+impl<S: AsRef<[Step]>, E: AsRef<[Event]>> Case<S, E> {
+    /// The case with fixed capacity (for the PIL image), or
+    /// [`CaseError::Capacity`] naming the list that does not fit.
+    pub fn to_fixed(&self) -> Result<Case, CaseError> {
+        fn fixed<T: Copy, const N: usize>(
+            what: &'static str,
+            v: &[T],
+        ) -> Result<heapless::Vec<T, N>, CaseError> {
+            heapless::Vec::from_slice(v).map_err(|_| CaseError::Capacity {
+                what,
+                len: v.len(),
+                max: N,
+            })
+        }
+        Ok(Case {
+            t_s: self.t_s,
+            periods: self.periods,
+            drive: self.drive,
+            mode: self.mode,
+            start: self.start,
+            plant: self.plant,
+            inverter: self.inverter,
+            current_sensors: self.current_sensors,
+            bus_sensor: self.bus_sensor,
+            encoder: self.encoder,
+            sampling: self.sampling,
+            seed: self.seed,
+            reference: fixed("reference", self.reference.as_ref())?,
+            load: fixed("load", self.load.as_ref())?,
+            events: fixed("events", self.events.as_ref())?,
+        })
+    }
 }
 
 impl Case {

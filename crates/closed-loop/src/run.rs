@@ -12,8 +12,8 @@ use erl_core::{
 use im_plant::Rng;
 use im_plant::plant::{LoadTorque, Mechanics, Plant};
 
-use crate::board::{HostBoard, Sensing};
-use crate::case::{Case, CaseError, Cursor, Start};
+use crate::board::HostBoard;
+use crate::case::{Case, CaseError, Cursor, Event, Start, Step};
 use crate::row::{Row, record};
 
 /// What a run does between the plant and the drive (fault injection, like
@@ -81,16 +81,26 @@ pub struct Outcome {
 }
 
 /// The plant of a case in its initial state.
-pub fn initial_plant(case: &Case) -> Result<Plant, CaseError> {
-    let mut plant = Plant::new(case.plant).map_err(|_| CaseError::Plant)?;
+pub fn initial_plant<S, E>(case: &Case<S, E>) -> Result<Plant, CaseError> {
+    let mut plant = Plant::new(case.plant).map_err(CaseError::plant)?;
     if let Start::Magnetized { psi_r0 } = case.start {
         plant.set_fluxes(plant.machine().magnetized(psi_r0));
     }
     Ok(plant)
 }
 
+/// Applies a parameter event to the plant, as the run does at its instant
+/// (host-sim validates a scenario's events with the same function).
+pub fn apply_event(plant: &mut Plant, ev: &Event) -> Result<(), im_plant::PlantParamError> {
+    plant.set_machine(ev.machine)?;
+    if let (Some(m), Mechanics::Free(_)) = (ev.mechanics, plant.params().mechanics) {
+        plant.set_mechanics(Mechanics::Free(m))?;
+    }
+    Ok(())
+}
+
 /// The board of a case around `plant`.
-pub fn board(case: &Case, plant: Plant) -> Result<HostBoard, CaseError> {
+pub fn board<S, E>(case: &Case<S, E>, plant: Plant) -> Result<HostBoard, CaseError> {
     // A magnetized start is switching already: the steady voltage R_s·i_sd
     // on α.
     let active = match case.start {
@@ -104,19 +114,15 @@ pub fn board(case: &Case, plant: Plant) -> Result<HostBoard, CaseError> {
     };
     Ok(HostBoard {
         plant,
-        inverter: case.inverter.try_build().map_err(|_| CaseError::Plant)?,
+        inverter: case.inverter.try_build().map_err(CaseError::plant)?,
         current_sensors: case.current_sensors,
         bus_sensor: case.bus_sensor,
         encoder: case.encoder,
-        sensing: if case.digital {
-            Sensing::Sampled
-        } else {
-            Sensing::Exact
-        },
+        sensing: case.sampling.sensing(),
         active,
         pending: active,
         enabled: active.is_some(),
-        delayed: case.digital,
+        delayed: case.sampling.delayed(),
         now: Instant::ZERO,
         rng: Rng::new(case.seed),
         hardware_fault: false,
@@ -136,14 +142,14 @@ pub fn step(drive: &mut Drive, m: &Measurements) -> Result<PwmCommand, Fault> {
 
 /// Runs `case`: `hook` before each step, `meter` around each `Drive::step`,
 /// every period's row to `sink`.
-pub fn run(
-    case: &Case,
+pub fn run<S: AsRef<[Step]>, E: AsRef<[Event]>>(
+    case: &Case<S, E>,
     hook: &mut impl Hook,
     meter: &mut impl Meter,
     sink: &mut impl Sink,
 ) -> Result<Outcome, CaseError> {
     let t_s = case.t_s;
-    let cfg = case.drive.try_build().map_err(|_| CaseError::Drive)?;
+    let cfg = case.drive.try_build().map_err(CaseError::Drive)?;
     let mut drive = Drive::new(cfg);
     let mut b = board(case, initial_plant(case)?)?;
     match case.start {
@@ -151,8 +157,9 @@ pub fn run(
         Start::Rest => drive.command(Command::Run(case.mode)),
     }
     .map_err(|_| CaseError::Start)?;
-    let mut reference = Cursor::new(&case.reference);
-    let mut load = Cursor::new(&case.load);
+    let mut reference = Cursor::new(case.reference.as_ref());
+    let mut load = Cursor::new(case.load.as_ref());
+    let events = case.events.as_ref();
     let mut next_event = 0;
     let mut fault = None;
     let mut t_l_now = f64::NAN;
@@ -160,17 +167,13 @@ pub fn run(
     for k in 0..case.periods as usize {
         let t = k as f64 * t_s;
         b.now = Instant::from_nanos(libm::round(t * 1e9) as u64);
-        while let Some(ev) = case.events.get(next_event)
+        while let Some(ev) = events.get(next_event)
             && ev.at <= t + 1e-12
         {
-            b.plant
-                .set_machine(ev.machine)
-                .map_err(|_| CaseError::Plant)?;
-            if let (Some(m), Mechanics::Free(_)) = (ev.mechanics, b.plant.params().mechanics) {
-                b.plant
-                    .set_mechanics(Mechanics::Free(m))
-                    .map_err(|_| CaseError::Plant)?;
-            }
+            apply_event(&mut b.plant, ev).map_err(|error| CaseError::Plant {
+                event: Some(next_event),
+                error,
+            })?;
             next_event += 1;
         }
         let t_l = load.value(t);
@@ -181,7 +184,7 @@ pub fn run(
                     k1: case.plant.load.k1,
                     k2: case.plant.load.k2,
                 })
-                .map_err(|_| CaseError::Plant)?;
+                .map_err(CaseError::plant)?;
             t_l_now = t_l;
         }
         let r = reference.value(t) as f32;

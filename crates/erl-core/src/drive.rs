@@ -68,6 +68,7 @@ pub enum ComputationDelay {
 /// Where f₁ = T_L/J in (25) and (41) comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum LoadCompensation {
     /// f₁ = 0: the load is left to the switching and feedback terms.
     None,

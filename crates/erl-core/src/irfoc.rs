@@ -25,6 +25,7 @@ use crate::motor::MotorModel;
 /// Flux-model settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct FluxModelSettings {
     /// Smallest flux used in the slip division (Wb).
     pub psi_min: f32,

@@ -23,6 +23,7 @@ use crate::motor::MotorModel;
 /// Observer settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct ObserverSettings {
     /// Error-pole bandwidth ω_o (rad/s).
     pub bandwidth: f32,

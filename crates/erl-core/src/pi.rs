@@ -24,6 +24,7 @@ use crate::transforms::Dq;
 /// Speed-PI settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct SpeedPiSettings {
     /// Closed-loop natural frequency ω_n (rad/s).
     pub omega_n: f32,
@@ -102,6 +103,7 @@ impl SpeedPi {
 /// Current-PI settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct CurrentPiSettings {
     /// Closed-loop bandwidth α_c (rad/s).
     pub bandwidth: f32,

@@ -31,6 +31,7 @@ pub const U_DC_MIN: f32 = 1.0e-3;
 /// Modulator settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct SvmSettings {
     /// Smallest duty (0 ≤ duty_min < duty_max).
     pub duty_min: f32,

@@ -23,18 +23,18 @@ fn bench(c: &mut Criterion) {
     ] {
         let sc = Scenario::load("speed-steps", &set).unwrap();
         g.bench_function(name, |b| {
-            b.iter(|| black_box(run_drive_with(&sc, &mut (), false).fault))
+            b.iter(|| black_box(run_drive_with(&sc, &mut (), false).unwrap().fault))
         });
         // With the trace recorded (what `run` does before writing files).
         if name == "speed_steps_switching" {
             g.bench_function("speed_steps_switching_recorded", |b| {
-                b.iter(|| black_box(run_drive_with(&sc, &mut (), true).rows.len()))
+                b.iter(|| black_box(run_drive_with(&sc, &mut (), true).unwrap().rows.len()))
             });
         }
     }
     let sc = Scenario::load("position-square", &[]).unwrap();
     g.bench_function("position_square_switching", |b| {
-        b.iter(|| black_box(run_drive_with(&sc, &mut (), false).fault))
+        b.iter(|| black_box(run_drive_with(&sc, &mut (), false).unwrap().fault))
     });
     g.finish();
 }

@@ -9,106 +9,127 @@
 //! k_conv = k·|S₀| / (δ₀|S₀| + (1 − δ₀)∫₀^|S₀| e^(−α s^p) ds). With
 //! `same-k` the conventional SMC keeps the ERL's k (and reaches later).
 
+use std::fmt;
+
+use erl_core::{CurrentLaw, SpeedLaw};
+
 use crate::scenario::{
-    ConventionalGain, ReachingKind, ReachingSection, ReferenceKind, Scenario, ScenarioError,
-    VariantSection,
+    ActiveLaws, ConventionalGain, ReachingKind, ReachingSection, ReferenceKind, Scenario,
+    ScenarioError, SwitchingKind,
 };
 
-/// The standard variants, in order.
-pub const VARIANTS: [&str; 5] = ["smc-sign", "smc-sat", "erl-sign", "erl-sat", "pi"];
+/// A controller of the comparison.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Variant {
+    /// Conventional SMC (9), sign switching.
+    SmcSign,
+    /// Conventional SMC (9), boundary layer (36).
+    SmcSat,
+    /// The ERL (11)–(13), sign switching.
+    ErlSign,
+    /// The ERL, boundary layer.
+    ErlSat,
+    /// The reference PI cascade.
+    Pi,
+}
 
-/// The overrides that turn `sc` into the variant `name`.
-pub fn variant(sc: &Scenario, name: &str) -> Result<VariantSection, ScenarioError> {
-    let f = &sc.file;
-    let c = &f.controller;
-    let cmp = &f.compare;
-    let mut set = std::collections::BTreeMap::new();
-    let (outer_key, outer_reaching, s0_outer, cur_key, cur) = match f.reference.kind {
-        ReferenceKind::Speed => (
-            "speed",
-            c.speed.reaching,
-            cmp.s0_speed,
-            "current_speed",
-            &c.current_speed,
-        ),
-        ReferenceKind::Position => (
-            "position",
-            c.position.reaching,
-            cmp.s0_position,
-            "current_position",
-            &c.current_position,
-        ),
-    };
-    let laws = [
-        (
-            format!("controller.{outer_key}.reaching"),
-            outer_reaching,
-            s0_outer,
-        ),
-        (
-            format!("controller.{cur_key}.reaching_d"),
-            cur.reaching_d,
-            cmp.s0_d,
-        ),
-        (
-            format!("controller.{cur_key}.reaching_q"),
-            cur.reaching_q,
-            cmp.s0_q,
-        ),
-    ];
-    let shape = |law: &str, switching: &str| (law.to_string(), switching.to_string());
-    let (law, switching) = match name {
-        "smc-sign" => shape("constant", "sign"),
-        "smc-sat" => shape("constant", "sat"),
-        "erl-sign" => shape("erl", "sign"),
-        "erl-sat" => shape("erl", "sat"),
-        "pi" => {
-            set.insert(
-                "controller.speed_law".into(),
-                toml::Value::String("pi".into()),
-            );
-            set.insert(
-                "controller.current_law".into(),
-                toml::Value::String("pi".into()),
-            );
-            return Ok(VariantSection {
-                name: name.into(),
-                set,
-            });
+/// The standard variants, in order.
+pub const VARIANTS: [Variant; 5] = [
+    Variant::SmcSign,
+    Variant::SmcSat,
+    Variant::ErlSign,
+    Variant::ErlSat,
+    Variant::Pi,
+];
+
+impl Variant {
+    /// The name in files, on the command line and as the output folder.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::SmcSign => "smc-sign",
+            Self::SmcSat => "smc-sat",
+            Self::ErlSign => "erl-sign",
+            Self::ErlSat => "erl-sat",
+            Self::Pi => "pi",
         }
-        other => {
-            return Err(ScenarioError {
-                source: sc.source.clone(),
-                key: "--variants".into(),
-                reason: format!("unknown variant `{other}`; known: {}", VARIANTS.join(", ")),
-            });
-        }
-    };
-    for (key, r, s0) in laws {
-        set.insert(format!("{key}.law"), toml::Value::String(law.clone()));
-        set.insert(
-            format!("{key}.switching"),
-            toml::Value::String(switching.clone()),
-        );
-        let k = if law == "constant" {
-            conventional_gain(&r, s0, cmp.conventional_gain)
-        } else {
-            r.k as f64
-        };
-        set.insert(format!("{key}.k"), toml::Value::Float(k));
     }
-    set.insert(
-        "controller.speed_law".into(),
-        toml::Value::String("smc".into()),
-    );
-    set.insert(
-        "controller.current_law".into(),
-        toml::Value::String("smc".into()),
-    );
-    Ok(VariantSection {
-        name: name.into(),
-        set,
-    })
+
+    /// The law and switching of an SMC variant; `None` for the PI.
+    const fn shape(self) -> Option<(ReachingKind, SwitchingKind)> {
+        match self {
+            Self::SmcSign => Some((ReachingKind::Constant, SwitchingKind::Sign)),
+            Self::SmcSat => Some((ReachingKind::Constant, SwitchingKind::Sat)),
+            Self::ErlSign => Some((ReachingKind::Erl, SwitchingKind::Sign)),
+            Self::ErlSat => Some((ReachingKind::Erl, SwitchingKind::Sat)),
+            Self::Pi => None,
+        }
+    }
+
+    /// Whether the variant uses the boundary layer.
+    pub const fn is_saturated(self) -> bool {
+        matches!(self, Self::SmcSat | Self::ErlSat)
+    }
+
+    /// `sc` under this controller: a typed edit of its drive settings.
+    pub fn apply(self, sc: &Scenario) -> Result<Scenario, ScenarioError> {
+        let mut out = sc.clone();
+        out.source = format!("{} (variant {})", sc.source, self.name());
+        let Some((law, switching)) = self.shape() else {
+            let (speed, current) = sc.meta.pi;
+            out.edit_drive(self.name(), |d| {
+                d.speed_law = SpeedLaw::Pi(speed);
+                d.current_law = CurrentLaw::Pi(current);
+            })?;
+            return Ok(out);
+        };
+        let cmp = &sc.meta.compare;
+        let ActiveLaws { outer, d, q } = sc.meta.laws;
+        let s0_outer = match sc.meta.reference {
+            ReferenceKind::Speed => cmp.s0_speed,
+            ReferenceKind::Position => cmp.s0_position,
+        };
+        let edit = |r: ReachingSection, s0: f64| ReachingSection {
+            law,
+            switching,
+            k: if law == ReachingKind::Constant {
+                conventional_gain(&r, s0, cmp.conventional_gain) as f32
+            } else {
+                r.k
+            },
+            ..r
+        };
+        let laws = ActiveLaws {
+            outer: edit(outer, s0_outer),
+            d: edit(d, cmp.s0_d),
+            q: edit(q, cmp.s0_q),
+        };
+        out.meta.laws = laws;
+        let reference = sc.meta.reference;
+        out.edit_drive(self.name(), |dr| {
+            dr.speed_law = SpeedLaw::SlidingMode;
+            dr.current_law = CurrentLaw::SlidingMode;
+            let cur = match reference {
+                ReferenceKind::Speed => {
+                    dr.speed.reaching = laws.outer.settings();
+                    &mut dr.current_speed
+                }
+                ReferenceKind::Position => {
+                    dr.position.reaching = laws.outer.settings();
+                    &mut dr.current_position
+                }
+            };
+            cur.reaching_d = laws.d.settings();
+            cur.reaching_q = laws.q.settings();
+        })?;
+        Ok(out)
+    }
+}
+
+impl fmt::Display for Variant {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// The constant-rate gain that matches the ERL `r`'s reaching time from
@@ -120,9 +141,4 @@ pub fn conventional_gain(r: &ReachingSection, s0: f64, rule: ConventionalGain) -
     let (d, a, p) = (r.delta0 as f64, r.alpha as f64, r.p);
     let t15 = erl_core::reaching::reaching_time_erl(s0, r.k as f64, d, a, p);
     s0.abs() / t15
-}
-
-/// Whether a variant uses the boundary layer.
-pub fn is_saturated(name: &str) -> bool {
-    name.ends_with("-sat")
 }

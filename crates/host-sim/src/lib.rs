@@ -47,10 +47,10 @@ fn create_dir(dir: &Path) -> Result<(), String> {
 /// Runs one scenario (no variants) and writes its files into `dir`.
 pub fn run_one(sc: &Scenario, dir: &Path) -> Result<Finished, String> {
     create_dir(dir)?;
-    let name = &sc.file.name;
-    match sc.file.kind {
+    let name = &sc.meta.name;
+    match sc.meta.kind {
         Kind::Dol => {
-            let rows = sim::run_dol(sc);
+            let rows = sim::run_dol(sc).map_err(|e| format!("{}: {e}", sc.source))?;
             output::write_dol_csv(&dir.join(format!("{name}.csv")), &rows)?;
             output::dol_figure(&dir.join(format!("{name}.png")), &title(sc), &rows)?;
             Ok(Finished {
@@ -60,7 +60,7 @@ pub fn run_one(sc: &Scenario, dir: &Path) -> Result<Finished, String> {
             })
         }
         Kind::Drive => {
-            let run = sim::run_drive(sc);
+            let run = sim::run_drive(sc).map_err(|e| format!("{}: {e}", sc.source))?;
             let m = metrics::compute(sc, &run);
             output::write_csv(&dir.join(format!("{name}.csv")), &run.rows)?;
             output::drive_figure(&dir.join(format!("{name}.png")), &title(sc), &run)?;
@@ -75,33 +75,32 @@ pub fn run_one(sc: &Scenario, dir: &Path) -> Result<Finished, String> {
 }
 
 fn title(sc: &Scenario) -> String {
-    let first = sc.file.description.lines().next().unwrap_or("");
+    let first = sc.meta.description.lines().next().unwrap_or("");
     // The first clause: the figure's title must fit its width.
     let short = first
         .split(';')
         .next()
         .unwrap_or(first)
         .trim_end_matches('.');
-    format!("{}: {short}", sc.file.name)
+    format!("{}: {short}", sc.meta.name)
 }
 
 /// Runs a scenario: alone, or each of its `[[variants]]` into a subfolder
 /// with an overlay figure, or the controller comparison when
 /// `[compare] variants` is set.
 pub fn run_scenario(sc: &Scenario, dir: &Path) -> Result<Vec<Finished>, String> {
-    if !sc.file.compare_variants().is_empty() {
-        let names: Vec<String> = sc.file.compare_variants().to_vec();
-        return compare(sc, &names, dir);
+    if !sc.meta.compare.variants.is_empty() {
+        return compare(sc, &sc.meta.compare.variants, dir);
     }
-    if sc.file.variants.is_empty() {
+    if sc.meta.variants.is_empty() {
         return Ok(vec![run_one(sc, dir)?]);
     }
     let mut done = Vec::new();
-    for v in &sc.file.variants {
+    for v in &sc.meta.variants {
         let vs = sc.variant(v).map_err(|e| e.to_string())?;
         done.push(rename(run_one(&vs, &dir.join(&v.name))?, &v.name));
     }
-    overlay(sc, &done, &dir.join(format!("{}.png", sc.file.name)))?;
+    overlay(sc, &done, &dir.join(format!("{}.png", sc.meta.name)))?;
     write_summary(&dir.join("summary.csv"), &done)?;
     Ok(done)
 }
@@ -111,14 +110,17 @@ fn rename(mut f: Finished, name: &str) -> Finished {
     f
 }
 
-/// The controller comparison: `names` ⊆ [`compare::VARIANTS`], one folder
-/// each, `compare.csv` and `compare.png` in `dir`.
-pub fn compare(sc: &Scenario, names: &[String], dir: &Path) -> Result<Vec<Finished>, String> {
+/// The controller comparison: one folder per variant, `compare.csv` and
+/// `compare.png` in `dir`.
+pub fn compare(
+    sc: &Scenario,
+    variants: &[compare::Variant],
+    dir: &Path,
+) -> Result<Vec<Finished>, String> {
     let mut done = Vec::new();
-    for name in names {
-        let v = compare::variant(sc, name).map_err(|e| e.to_string())?;
-        let vs = sc.variant(&v).map_err(|e| e.to_string())?;
-        done.push(rename(run_one(&vs, &dir.join(name))?, name));
+    for v in variants {
+        let vs = v.apply(sc).map_err(|e| e.to_string())?;
+        done.push(rename(run_one(&vs, &dir.join(v.name()))?, v.name()));
     }
     write_summary(&dir.join("compare.csv"), &done)?;
     overlay(sc, &done, &dir.join("compare.png"))?;
@@ -179,7 +181,7 @@ fn overlay(sc: &Scenario, done: &[Finished], path: &Path) -> Result<(), String> 
         points: pts,
         width: 1,
     };
-    let position = sc.file.reference.kind == ReferenceKind::Position;
+    let position = sc.meta.reference == ReferenceKind::Position;
     let mut first = Vec::new();
     let mut current = Vec::new();
     let mut voltage = Vec::new();
@@ -250,7 +252,7 @@ fn overlay(sc: &Scenario, done: &[Finished], path: &Path) -> Result<(), String> 
     ];
     render(
         path,
-        &format!("{}: variants", sc.file.name),
+        &format!("{}: variants", sc.meta.name),
         "t [s]",
         &panels,
     )
@@ -287,7 +289,10 @@ pub fn write_sweep(
         let dip = m.load_steps.iter().map(|l| l.dip).fold(0.0, f64::max);
         csv.push_str(&format!(
             ",{},{:.6e},{:.6e},{:.6e},{:.4},{:.6e},{:.6e},{:.6e}\n",
-            m.fault.as_deref().unwrap_or("").replace(',', ";"),
+            m.fault
+                .map(|f| f.to_string())
+                .unwrap_or_default()
+                .replace(',', ";"),
             m.worst_steady_state_error,
             m.worst_overshoot,
             dip,
@@ -315,7 +320,10 @@ pub fn write_sweep(
             .map(|(k, x)| (k as f64 * dt, *x))
             .collect()
     };
-    let unit = if rows.first().is_some_and(|r| r.metrics.kind == "position") {
+    let unit = if rows
+        .first()
+        .is_some_and(|r| r.metrics.kind == ReferenceKind::Position)
+    {
         "rad"
     } else {
         "rad/s"

@@ -41,9 +41,9 @@ enum Cmd {
     Compare {
         /// Scenario name or path.
         scenario: String,
-        /// Variants (default: all of smc-sign, smc-sat, erl-sign, erl-sat, pi).
+        /// Variants (default: all of them, in this order).
         #[arg(long, value_delimiter = ',', num_args = 1..)]
-        variants: Vec<String>,
+        variants: Vec<compare::Variant>,
         /// Output folder (default: out/<name>-compare).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -51,7 +51,7 @@ enum Cmd {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
-    /// Inject every fault of DESIGN §7 and check detection, safe state,
+    /// Inject every fault of docs/design.md §7 and check detection, safe state,
     /// latching, refusal and restart; non-zero exit if any case fails.
     Faults {
         /// Output folder (default: out/faults).
@@ -71,12 +71,33 @@ enum Cmd {
     },
 }
 
-fn parse_sets(set: &[String]) -> Result<Vec<(String, String)>, String> {
+/// Why a command failed.
+enum Failure {
+    /// Bad input (a scenario, a sweep file, a `--set`): exit status 2.
+    Input(String),
+    /// The run itself failed (a file could not be written, a fault case
+    /// failed): exit status 1.
+    Run(String),
+}
+
+impl From<String> for Failure {
+    fn from(e: String) -> Self {
+        Self::Run(e)
+    }
+}
+
+impl From<scenario::ScenarioError> for Failure {
+    fn from(e: scenario::ScenarioError) -> Self {
+        Self::Input(e.to_string())
+    }
+}
+
+fn parse_sets(set: &[String]) -> Result<Vec<(String, String)>, Failure> {
     set.iter()
         .map(|s| {
             s.split_once('=')
                 .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
-                .ok_or_else(|| format!("--set {s}: expected KEY=VALUE"))
+                .ok_or_else(|| Failure::Input(format!("--set {s}: expected KEY=VALUE")))
         })
         .collect()
 }
@@ -84,14 +105,18 @@ fn parse_sets(set: &[String]) -> Result<Vec<(String, String)>, String> {
 fn main() -> ExitCode {
     match real_main() {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        Err(Failure::Input(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Run(e)) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }
     }
 }
 
-fn real_main() -> Result<(), String> {
+fn real_main() -> Result<(), Failure> {
     let cli = Cli::parse();
     match cli.command {
         Cmd::List => {
@@ -101,8 +126,8 @@ fn real_main() -> Result<(), String> {
             Ok(())
         }
         Cmd::Run { scenario, out, set } => {
-            let sc = Scenario::load(&scenario, &parse_sets(&set)?).map_err(|e| e.to_string())?;
-            let dir = out.unwrap_or_else(|| host_sim::default_out(&sc.file.name));
+            let sc = Scenario::load(&scenario, &parse_sets(&set)?)?;
+            let dir = out.unwrap_or_else(|| host_sim::default_out(&sc.meta.name));
             let t0 = Instant::now();
             let done = host_sim::run_scenario(&sc, &dir)?;
             report(&done);
@@ -119,14 +144,14 @@ fn real_main() -> Result<(), String> {
             out,
             set,
         } => {
-            let sc = Scenario::load(&scenario, &parse_sets(&set)?).map_err(|e| e.to_string())?;
-            let names: Vec<String> = if variants.is_empty() {
-                compare::VARIANTS.iter().map(|s| s.to_string()).collect()
+            let sc = Scenario::load(&scenario, &parse_sets(&set)?)?;
+            let names: Vec<compare::Variant> = if variants.is_empty() {
+                compare::VARIANTS.to_vec()
             } else {
                 variants
             };
             let dir =
-                out.unwrap_or_else(|| host_sim::default_out(&format!("{}-compare", sc.file.name)));
+                out.unwrap_or_else(|| host_sim::default_out(&format!("{}-compare", sc.meta.name)));
             let done = host_sim::compare(&sc, &names, &dir)?;
             report(&done);
             println!("wrote {}", dir.display());
@@ -134,7 +159,7 @@ fn real_main() -> Result<(), String> {
         }
         Cmd::Faults { out } => {
             let dir = out.unwrap_or_else(|| host_sim::default_out("faults"));
-            host_sim::faults::run_and_report(&dir)
+            Ok(host_sim::faults::run_and_report(&dir)?)
         }
         Cmd::Sweep { file, out, threads } => {
             if let Some(n) = threads {
@@ -143,7 +168,7 @@ fn real_main() -> Result<(), String> {
                     .build_global()
                     .map_err(|e| e.to_string())?;
             }
-            let (sf, scenarios) = sweep::load(&file).map_err(|e| e.to_string())?;
+            let (sf, scenarios) = sweep::load(&file)?;
             let dir = out.unwrap_or_else(|| host_sim::default_out(&sf.name));
             std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
             let n = scenarios.len();
@@ -159,7 +184,7 @@ fn real_main() -> Result<(), String> {
             let rows = sweep::run(scenarios, 5e-3, || {
                 count.fetch_add(1, Ordering::Relaxed);
                 bar.inc(1);
-            });
+            })?;
             bar.finish();
             let secs = t0.elapsed().as_secs_f64();
             host_sim::write_sweep(&dir, &sf, &rows)?;

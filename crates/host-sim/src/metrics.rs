@@ -27,7 +27,9 @@
 
 use serde::Serialize;
 
-use crate::scenario::{ReferenceKind, Scenario, SwitchingKind};
+use erl_core::Fault;
+
+use crate::scenario::{ReachingSection, ReferenceKind, Scenario, SwitchingKind};
 use crate::sim::{DriveRun, Row};
 
 /// Metrics of one reference step.
@@ -108,9 +110,10 @@ pub struct Metrics {
     /// Scenario name.
     pub scenario: String,
     /// `speed` or `position`.
-    pub kind: String,
-    /// The first fault, if any.
-    pub fault: Option<String>,
+    pub kind: ReferenceKind,
+    /// The first fault, if any (written as its message).
+    #[serde(serialize_with = "fault_text")]
+    pub fault: Option<Fault>,
     /// Per reference step.
     pub steps: Vec<StepMetrics>,
     /// Per load step.
@@ -123,6 +126,13 @@ pub struct Metrics {
     pub worst_steady_state_error: f64,
     /// Largest overshoot over all steps (reference unit).
     pub worst_overshoot: f64,
+}
+
+fn fault_text<S: serde::Serializer>(f: &Option<Fault>, s: S) -> Result<S::Ok, S::Error> {
+    match f {
+        Some(f) => s.collect_str(f),
+        None => s.serialize_none(),
+    }
 }
 
 /// Error of a row against its reference.
@@ -148,27 +158,24 @@ fn band_floor(kind: ReferenceKind) -> f64 {
 }
 
 /// The boundary-layer width of a law, or `None` for sign switching.
-fn layer(r: &crate::scenario::ReachingSection) -> Option<f64> {
+fn layer(r: &ReachingSection) -> Option<f64> {
     (r.switching == SwitchingKind::Sat).then_some(r.epsilon as f64)
 }
 
 /// Computes the metrics of `run` of `sc`.
 pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
-    let f = &sc.file;
+    let meta = &sc.meta;
     let kind = run.kind;
     let rows = &run.rows;
-    let t_end = f.duration;
+    let t_end = meta.duration;
     let index = |t: f64| ((t / run.t_s).round() as usize).min(rows.len());
-    let c = &f.controller;
-    let (outer_layer, cur) = match kind {
-        ReferenceKind::Speed => (layer(&c.speed.reaching), &c.current_speed),
-        ReferenceKind::Position => (layer(&c.position.reaching), &c.current_position),
-    };
-    let (d_layer, q_layer) = (layer(&cur.reaching_d), layer(&cur.reaching_q));
+    let laws = &meta.laws;
+    let outer_layer = layer(&laws.outer);
+    let (d_layer, q_layer) = (layer(&laws.d), layer(&laws.q));
 
     // Reference steps. The plant starts at standstill at θ = 0: a first
     // value other than 0 is a step from there.
-    let mut ref_steps = f.reference.steps.clone();
+    let mut ref_steps = meta.reference_steps.clone();
     if ref_steps.first().is_some_and(|s| s[1] != 0.0) {
         ref_steps.insert(0, [0.0, 0.0]);
     }
@@ -185,9 +192,8 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
         // of the response).
         let t_next = ref_steps.get(w + 1).map_or(t_end, |s| s[0]);
         let band = (0.02 * (to - from).abs()).max(band_floor(kind));
-        let t1 = f
-            .load
-            .steps
+        let t1 = meta
+            .load_steps
             .iter()
             .map(|s| s[0])
             .filter(|&t| t > t0 && t < t_next && settled_at(rows, index(t), band, kind))
@@ -240,7 +246,7 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
 
     // Load steps.
     let mut load_steps = Vec::new();
-    let ls = &f.load.steps;
+    let ls = &meta.load_steps;
     for w in 1..ls.len() {
         let [t0, tl] = ls[w];
         let dt = tl - ls[w - 1][1];
@@ -271,7 +277,7 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
 
     // Flux, after the first 50 ms (a magnetizing start has no flux yet:
     // from the first closed-loop row).
-    let psi_ref = c.motor.psi_r_ref as f64;
+    let psi_ref = sc.case.drive.motor.psi_r_ref as f64;
     let start = rows
         .iter()
         .position(|r| r.mode == 3 || r.mode == 4)
@@ -330,12 +336,9 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
         .fold(0.0, f64::max);
     let worst_overshoot = steps.iter().map(|s| s.overshoot).fold(0.0, f64::max);
     Metrics {
-        scenario: f.name.clone(),
-        kind: match kind {
-            ReferenceKind::Speed => "speed".into(),
-            ReferenceKind::Position => "position".into(),
-        },
-        fault: run.fault.map(|x| x.to_string()),
+        scenario: meta.name.clone(),
+        kind,
+        fault: run.fault,
         steps,
         load_steps,
         flux,
@@ -388,7 +391,10 @@ pub fn ripple_rms(x: &[f64], window: usize) -> f64 {
 /// A table for the terminal.
 pub fn table(m: &Metrics) -> String {
     use std::fmt::Write;
-    let unit = if m.kind == "speed" { "rad/s" } else { "rad" };
+    let unit = match m.kind {
+        ReferenceKind::Speed => "rad/s",
+        ReferenceKind::Position => "rad",
+    };
     let mut s = String::new();
     let _ = writeln!(
         s,

@@ -1,16 +1,15 @@
 //! One closed-loop run: erl-core's `Drive` against im-plant through the
 //! hardware traits, period by period, and the plant-only `dol` run.
 
-use closed_loop::case::{Case, Cursor, Event, Start, Step};
+pub use closed_loop::case::CaseError;
+use closed_loop::case::Cursor;
 pub use closed_loop::row::{COLUMNS, Row};
 pub use closed_loop::run::Hook;
 use closed_loop::run::Sink;
-use erl_core::{ControlMode, Fault};
-use im_plant::plant::{Excitation, LoadTorque, Mechanics, MechanicsParams, PlantParams};
+use erl_core::Fault;
+use im_plant::plant::{Excitation, LoadTorque};
 
-use crate::scenario::{
-    Initial, ReferenceKind, SamplingMode, Scenario, apply_machine_patch, scale_machine,
-};
+use crate::scenario::{ReferenceKind, Scenario};
 
 /// The result of a drive run.
 #[derive(Clone, Debug)]
@@ -23,85 +22,6 @@ pub struct DriveRun {
     pub t_s: f64,
     /// Which loop the reference drives.
     pub kind: ReferenceKind,
-}
-
-/// The scenario as a [`Case`]: the plain data the closed loop runs on,
-/// here and on the emulated target. Events are resolved in time order to
-/// the full machine and mechanics that apply from each instant.
-pub fn case(sc: &Scenario) -> Case {
-    let f = &sc.file;
-    let t_s = f.sampling.t_s;
-    let steps = |v: &[[f64; 2]]| -> heapless::Vec<Step, { closed_loop::case::MAX_STEPS }> {
-        v.iter()
-            .map(|[at, value]| Step {
-                at: *at,
-                value: *value,
-            })
-            .collect()
-    };
-    let mut events: Vec<_> = f.events.iter().collect();
-    events.sort_by(|a, b| a.at.total_cmp(&b.at));
-    let mut machine = sc.machine;
-    let mut mechanics = sc.mechanics;
-    let events = events
-        .into_iter()
-        .map(|ev| {
-            machine = scale_machine(
-                apply_machine_patch(machine, ev.machine.as_ref()),
-                ev.machine_scale.as_ref(),
-            );
-            let changed = match (&ev.mechanics, mechanics) {
-                (Some(mp), Mechanics::Free(old)) => {
-                    let m = MechanicsParams {
-                        j: mp.j.unwrap_or(old.j),
-                        f_v: mp.f_v.unwrap_or(old.f_v),
-                    };
-                    mechanics = Mechanics::Free(m);
-                    Some(m)
-                }
-                _ => None,
-            };
-            Event {
-                at: ev.at,
-                machine,
-                mechanics: changed,
-            }
-        })
-        .collect();
-    Case {
-        t_s,
-        periods: (f.duration / t_s).round() as u32,
-        drive: sc.drive,
-        mode: match f.reference.kind {
-            ReferenceKind::Speed => ControlMode::Speed,
-            ReferenceKind::Position => ControlMode::Position,
-        },
-        start: match f.plant.initial {
-            Initial::Magnetized => Start::Magnetized {
-                psi_r0: f.plant.psi_r0,
-            },
-            Initial::Rest => Start::Rest,
-        },
-        plant: PlantParams {
-            machine: sc.machine,
-            mechanics: sc.mechanics,
-            load: LoadTorque {
-                t0: 0.0,
-                k1: f.load.k1,
-                k2: f.load.k2,
-            },
-            dc_link: sc.dc_link,
-        },
-        inverter: sc.inverter,
-        current_sensors: sc.current_sensors,
-        bus_sensor: sc.bus_sensor,
-        encoder: sc.encoder,
-        digital: f.sampling.mode == SamplingMode::Digital,
-        seed: f.seed,
-        reference: steps(&f.reference.steps),
-        load: steps(&f.load.steps),
-        events,
-    }
 }
 
 /// Rows into a `Vec`, or nowhere.
@@ -121,24 +41,30 @@ impl Sink for Rows {
 }
 
 /// Runs a drive scenario.
-pub fn run_drive(sc: &Scenario) -> DriveRun {
+pub fn run_drive(sc: &Scenario) -> Result<DriveRun, CaseError> {
     run_drive_with(sc, &mut (), true)
 }
 
-/// Runs a drive scenario with a hook; `record` keeps the rows.
-pub fn run_drive_with(sc: &Scenario, hook: &mut impl Hook, record: bool) -> DriveRun {
-    let case = case(sc);
+/// Runs a drive scenario with a hook; `record` keeps the rows. A scenario
+/// that loaded does not fail here (its events were applied once already);
+/// a hook's or a typed edit's bad parameter does, with its cause.
+pub fn run_drive_with(
+    sc: &Scenario,
+    hook: &mut impl Hook,
+    record: bool,
+) -> Result<DriveRun, CaseError> {
+    let case = &sc.case;
     let mut rows = Rows {
         rows: Vec::with_capacity(if record { case.periods as usize } else { 0 }),
         record,
     };
-    let outcome = closed_loop::run::run(&case, hook, &mut (), &mut rows).expect("validated");
-    DriveRun {
+    let outcome = closed_loop::run::run(case, hook, &mut (), &mut rows)?;
+    Ok(DriveRun {
         rows: rows.rows,
         fault: outcome.fault,
         t_s: case.t_s,
-        kind: sc.file.reference.kind,
-    }
+        kind: sc.meta.reference,
+    })
 }
 
 /// The CSV columns of the `dol` run.
@@ -160,11 +86,10 @@ pub const DOL_COLUMNS: [&str; 13] = [
 
 /// Runs the `dol` scenario: the plant alone on the grid; rows every
 /// `grid.output_interval`.
-pub fn run_dol(sc: &Scenario) -> Vec<[f64; 13]> {
-    let f = &sc.file;
-    let g = &f.grid;
-    let c = case(sc);
-    let mut plant = closed_loop::run::initial_plant(&c).expect("validated");
+pub fn run_dol(sc: &Scenario) -> Result<Vec<[f64; 13]>, CaseError> {
+    let g = &sc.meta.grid;
+    let c = &sc.case;
+    let mut plant = closed_loop::run::initial_plant(c)?;
     let omega = std::f64::consts::TAU * g.frequency;
     let exc = Excitation::Grid {
         amplitude: g.amplitude,
@@ -172,19 +97,16 @@ pub fn run_dol(sc: &Scenario) -> Vec<[f64; 13]> {
         phase: 0.0,
     };
     let mut load = Cursor::new(&c.load);
-    let n = (f.duration / g.output_interval).round() as usize;
+    let (k1, k2) = (c.plant.load.k1, c.plant.load.k2);
+    let n = (sc.meta.duration / g.output_interval).round() as usize;
     let mut out = Vec::with_capacity(n + 1);
     for k in 0..=n {
         let t = k as f64 * g.output_interval;
         let t_l = load.value(t);
         if t_l != plant.params().load.t0 {
             plant
-                .set_load(LoadTorque {
-                    t0: t_l,
-                    k1: f.load.k1,
-                    k2: f.load.k2,
-                })
-                .expect("validated");
+                .set_load(LoadTorque { t0: t_l, k1, k2 })
+                .map_err(|error| CaseError::Plant { event: None, error })?;
         }
         let ua = g.amplitude * (omega * t).cos();
         let ub = g.amplitude * (omega * t - std::f64::consts::TAU / 3.0).cos();
@@ -210,5 +132,5 @@ pub fn run_dol(sc: &Scenario) -> Vec<[f64; 13]> {
             plant.integrate(&exc, g.output_interval, g.h);
         }
     }
-    out
+    Ok(out)
 }

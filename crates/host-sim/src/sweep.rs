@@ -200,8 +200,8 @@ fn base_value(base: &Scenario, key: &str) -> Result<f64, String> {
 
 /// Defaults of the plant keys a sweep may vary when the file leaves them out.
 fn default_value(base: &Scenario, key: &str) -> Option<f64> {
-    let m = &base.machine;
-    let mech = match base.mechanics {
+    let m = &base.case.plant.machine;
+    let mech = match base.case.plant.mechanics {
         im_plant::plant::Mechanics::Free(p) => Some(p),
         im_plant::plant::Mechanics::FixedSpeed => None,
     };
@@ -243,8 +243,14 @@ fn draws(file: &SweepFile, base: &Scenario) -> Vec<ParamSet> {
                 let v = nominal * (1.0 + s.spread * (2.0 * rng.uniform() - 1.0));
                 if s.keep_leakage {
                     let d = v - nominal;
-                    set.push(("plant.machine.l_s".to_string(), base.machine.l_s + d));
-                    set.push(("plant.machine.l_r".to_string(), base.machine.l_r + d));
+                    set.push((
+                        "plant.machine.l_s".to_string(),
+                        base.case.plant.machine.l_s + d,
+                    ));
+                    set.push((
+                        "plant.machine.l_r".to_string(),
+                        base.case.plant.machine.l_r + d,
+                    ));
                 }
                 set.push((k.clone(), v));
             }
@@ -258,12 +264,12 @@ pub fn run(
     scenarios: Vec<(ParamSet, Scenario)>,
     trace_dt: f64,
     progress: impl Fn() + Sync,
-) -> Vec<SweepRow> {
+) -> Result<Vec<SweepRow>, String> {
     let mut rows: Vec<SweepRow> = scenarios
         .into_par_iter()
         .enumerate()
         .map(|(index, (params, sc))| {
-            let r = run_drive(&sc);
+            let r = run_drive(&sc).map_err(|e| format!("{}: {e}", sc.source))?;
             let metrics = metrics::compute(&sc, &r);
             let every = ((trace_dt / r.t_s).round() as usize).max(1);
             let error_trace = r
@@ -276,14 +282,14 @@ pub fn run(
                 })
                 .collect();
             progress();
-            SweepRow {
+            Ok(SweepRow {
                 index,
                 params,
                 metrics,
                 error_trace,
-            }
+            })
         })
-        .collect();
+        .collect::<Result<_, String>>()?;
     rows.sort_by_key(|r| r.index);
-    rows
+    Ok(rows)
 }

@@ -175,11 +175,9 @@ fn pil(update_budget: bool) -> Result<(), String> {
     let mut results = Vec::new();
     for (name, mode) in RUNS {
         let sc = host_sim::scenario::Scenario::load(name, &[]).map_err(|e| e.to_string())?;
-        let case = host_sim::sim::case(&sc);
+        let case = sc.case.to_fixed().map_err(|e| format!("{name}: {e}"))?;
         let mut buf = vec![0u8; closed_loop::case::MAX_ENCODED];
-        let bytes = case
-            .encode(&mut buf)
-            .map_err(|e| format!("{name}: {e:?}"))?;
+        let bytes = case.encode(&mut buf).map_err(|e| format!("{name}: {e}"))?;
         let dir = out_root.join(name);
         fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
         fs::write(dir.join("case.bin"), &*bytes).map_err(|e| e.to_string())?;

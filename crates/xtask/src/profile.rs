@@ -191,12 +191,12 @@ pub fn run(periods: u32) -> Result<(), String> {
     )?;
     let elf = root.join("target/thumbv7em-none-eabihf/release/pil");
     let sc = host_sim::scenario::Scenario::load("speed-steps", &[]).map_err(|e| e.to_string())?;
-    let mut case = host_sim::sim::case(&sc);
+    let mut case = sc.case.to_fixed().map_err(|e| e.to_string())?;
     case.periods = periods.min(case.periods);
     let dir = root.join("target/pil/profile");
     fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
     let mut buf = vec![0u8; closed_loop::case::MAX_ENCODED];
-    let bytes = case.encode(&mut buf).map_err(|e| format!("{e:?}"))?;
+    let bytes = case.encode(&mut buf).map_err(|e| e.to_string())?;
     fs::write(dir.join("case.bin"), &*bytes).map_err(|e| e.to_string())?;
     let (lo, hi) = symbol_range(&elf, "closed_loop::run::step")?;
     let log = dir.join("exec.log");
