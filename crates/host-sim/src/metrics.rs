@@ -460,3 +460,195 @@ pub fn table(m: &Metrics) -> String {
     );
     s
 }
+
+#[cfg(test)]
+mod tests {
+    //! The definitions on synthetic traces whose answers are known in
+    //! closed form. The rows are sampled at T_s = 200 µs; a time found by
+    //! the first sample past a threshold is exact to within one period.
+
+    use super::*;
+
+    const T_S: f64 = 2e-4;
+
+    fn scenario(duration: f64, reference: &str, load: &str) -> Scenario {
+        let set = |k: &str, v: &str| (k.to_string(), v.to_string());
+        Scenario::load(
+            "speed-steps",
+            &[
+                set("duration", &duration.to_string()),
+                set("reference.steps", reference),
+                set("load.steps", load),
+            ],
+        )
+        .unwrap()
+    }
+
+    /// `duration / T_S` rows of the speed `speed(t)` against the reference
+    /// `reference(t)`, with S_Ω = Ω* − Ω.
+    fn run(duration: f64, reference: impl Fn(f64) -> f64, speed: impl Fn(f64) -> f64) -> DriveRun {
+        let n = (duration / T_S).round() as usize;
+        let rows = (0..n)
+            .map(|k| {
+                let t = k as f64 * T_S;
+                Row {
+                    t,
+                    speed_ref: reference(t),
+                    speed: speed(t),
+                    s_speed: reference(t) - speed(t),
+                    mode: 3,
+                    ..Row::default()
+                }
+            })
+            .collect();
+        DriveRun {
+            rows,
+            fault: None,
+            t_s: T_S,
+            kind: ReferenceKind::Speed,
+        }
+    }
+
+    fn step_at(t0: f64, v: f64) -> impl Fn(f64) -> f64 {
+        move |t| if t >= t0 - 1e-12 { v } else { 0.0 }
+    }
+
+    #[test]
+    fn a_first_order_step_rises_in_tau_ln9_and_settles_in_tau_ln50() {
+        let (t0, tau) = (0.1, 0.02);
+        let sc = scenario(1.0, "[[0.0, 0.0], [0.1, 100.0]]", "[[0.0, 0.0]]");
+        let r = run(1.0, step_at(t0, 100.0), |t| {
+            if t < t0 {
+                0.0
+            } else {
+                100.0 * (1.0 - (-(t - t0) / tau).exp())
+            }
+        });
+        let m = compute(&sc, &r);
+        let s = &m.steps[0];
+        assert_eq!((s.t, s.from, s.to), (0.1, 0.0, 100.0));
+        let rise = s.rise_time.unwrap();
+        assert!((rise - tau * 9f64.ln()).abs() <= T_S, "{rise}");
+        // Band: 2 % of the step (2 rad/s) → 100 e^(−x/τ) = 2.
+        let settle = s.settling_time.unwrap();
+        assert!(
+            settle >= tau * 50f64.ln() && settle <= tau * 50f64.ln() + T_S,
+            "{settle}"
+        );
+        assert_eq!(s.overshoot, 0.0);
+        assert!(s.steady_state_error < 1e-12, "{}", s.steady_state_error);
+        // speed-steps' speed law has the boundary layer ε = 1 rad/s:
+        // |S| = 100 e^(−x/τ) = 1.
+        let reach = s.reaching_outer.unwrap();
+        assert!(
+            reach >= tau * 100f64.ln() && reach <= tau * 100f64.ln() + T_S,
+            "{reach}"
+        );
+        assert_eq!(m.kind, ReferenceKind::Speed);
+        assert_eq!(m.worst_overshoot, 0.0);
+    }
+
+    #[test]
+    fn a_second_order_response_overshoots_by_exp_of_minus_pi_zeta_over_sqrt() {
+        let (t0, zeta, w) = (0.05, 0.5f64, 50.0f64);
+        let wd = w * (1.0 - zeta * zeta).sqrt();
+        let phi = zeta.acos();
+        let sc = scenario(1.0, "[[0.0, 0.0], [0.05, 100.0]]", "[[0.0, 0.0]]");
+        let r = run(1.0, step_at(t0, 100.0), |t| {
+            let x = t - t0;
+            if x < 0.0 {
+                0.0
+            } else {
+                100.0
+                    * (1.0
+                        - (-zeta * w * x).exp() / (1.0 - zeta * zeta).sqrt() * (wd * x + phi).sin())
+            }
+        });
+        let m = compute(&sc, &r);
+        let expected = 100.0 * (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+        let s = &m.steps[0];
+        // 16.3 %; the sampled peak is within (w_d T_s)²/2 of the true one.
+        assert!((expected - 16.303).abs() < 1e-3, "{expected}");
+        assert!(
+            s.overshoot <= expected && s.overshoot > expected - 0.01,
+            "{}",
+            s.overshoot
+        );
+        assert!((s.overshoot_pct - s.overshoot).abs() < 1e-12);
+        assert_eq!(m.worst_overshoot, s.overshoot);
+    }
+
+    #[test]
+    fn a_square_wave_has_the_total_variation_of_its_edges() {
+        let sc = scenario(1.0, "[[0.0, 0.0]]", "[[0.0, 0.0]]");
+        let mut r = run(1.0, |_| 0.0, |_| 0.0);
+        // ±5 V, 50 samples per period: 199 edges of 10 V in 1 s.
+        for (k, row) in r.rows.iter_mut().enumerate() {
+            row.u_sq = if (k / 25) % 2 == 0 { 5.0 } else { -5.0 };
+            row.i_sq_ref = 2.0;
+        }
+        let m = compute(&sc, &r);
+        assert!(
+            (m.chattering.tv_u_sq - 1990.0).abs() < 1e-9,
+            "{}",
+            m.chattering.tv_u_sq
+        );
+        assert_eq!(m.chattering.tv_i_sq_ref, 0.0);
+        assert!(m.steps.is_empty());
+    }
+
+    #[test]
+    fn a_load_dip_is_its_peak_and_recovers_when_it_is_back_in_the_band() {
+        // e(x) = −D (x/τ) e^(1 − x/τ): the peak D at x = τ.
+        let (t_load, d, tau) = (0.5, 3.0, 0.01);
+        let dip = move |x: f64| d * (x / tau) * (1.0 - x / tau).exp();
+        let sc = scenario(
+            1.0,
+            "[[0.0, 0.0], [0.05, 100.0]]",
+            "[[0.0, 0.0], [0.5, 10.0]]",
+        );
+        let r = run(1.0, step_at(0.05, 100.0), move |t| {
+            if t < 0.05 {
+                0.0
+            } else if t < t_load {
+                100.0
+            } else {
+                100.0 - dip(t - t_load)
+            }
+        });
+        let m = compute(&sc, &r);
+        assert_eq!(m.load_steps.len(), 1);
+        let l = &m.load_steps[0];
+        assert_eq!((l.t, l.torque_step), (0.5, 10.0));
+        assert!(l.dip <= d && l.dip > d * (1.0 - 1e-3), "{}", l.dip);
+        // Back within the 0.2 rad/s band: the root of dip(x) = 0.2 past τ.
+        let (mut lo, mut hi) = (tau, 20.0 * tau);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if dip(mid) > 0.2 { lo = mid } else { hi = mid }
+        }
+        let rec = l.recovery_time.unwrap();
+        assert!(rec >= lo - 1e-9 && rec <= lo + T_S, "{rec} vs {lo}");
+        // The reference step's segment ended at the settled load step.
+        assert_eq!(m.steps[0].rise_time, Some(0.0));
+        assert_eq!(m.steps[0].settling_time, Some(0.0));
+    }
+
+    #[test]
+    fn a_load_step_during_a_transient_has_no_dip_of_its_own() {
+        let sc = scenario(
+            1.0,
+            "[[0.0, 0.0], [0.05, 100.0]]",
+            "[[0.0, 0.0], [0.06, 10.0]]",
+        );
+        let r = run(1.0, step_at(0.05, 100.0), |t| {
+            if t < 0.05 {
+                0.0
+            } else {
+                100.0 * (1.0 - (-(t - 0.05) / 0.02).exp())
+            }
+        });
+        let m = compute(&sc, &r);
+        assert!(m.load_steps.is_empty());
+    }
+}
