@@ -1,4 +1,4 @@
-//! The fault table of `host-sim faults` (DESIGN §7), run as a test: every
+//! The fault table of `host-sim faults` (docs/design.md §7), run as a test: every
 //! injected fault is detected within its bound, the inverter goes off, the
 //! fault latches, a restart is refused, clearing is refused while a visible
 //! cause is present, and the drive clears and restarts once the cause is

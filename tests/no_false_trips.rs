@@ -1,4 +1,4 @@
-//! Faults that must not trip (issue 7): the paper's load step and speed
+//! Faults that must not trip: the paper's load step and speed
 //! reversal (`speed-steps`), the position square wave, the +70 % R_r step,
 //! the inertia changes, the start from rest, every controller variant of
 //! `compare-smc`, and the 1000-run ±20 % Monte Carlo sweep of `robust-rr`.

@@ -1,5 +1,5 @@
-//! Every shipped scenario with one bad value is refused, naming the key
-//! (issue 7): for every scalar key each file sets, a wrong type and a
+//! Every shipped scenario with one bad value is refused, naming the key:
+//! for every scalar key each file sets, a wrong type and a
 //! non-finite number; for every table, an unknown key; for every number, an
 //! absurd magnitude (±1e30), which must be refused unless the key is one of
 //! the few where any finite value means something (listed below, each with

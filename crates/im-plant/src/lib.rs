@@ -36,7 +36,7 @@ pub mod rng;
 pub mod sensors;
 pub mod steady_state;
 
-pub use error::PlantParamError;
+pub use error::{PlantParamError, PlantParamPath};
 pub use inverter::{Inverter, InverterModel, InverterParams};
 pub use machine::{GammaParams, InverseGammaParams, Machine, MachineParams};
 pub use plant::{DcLink, Excitation, LoadTorque, Mechanics, MechanicsParams, Plant, PlantParams};

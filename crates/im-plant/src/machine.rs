@@ -70,7 +70,7 @@ pub struct InverseGammaParams {
 }
 
 impl MachineParams {
-    /// The paper's motor (DESIGN.md §2).
+    /// The paper's motor (docs/design.md §2).
     pub const PAPER: Self = Self {
         r_s: 1.84,
         r_r: 1.84,
@@ -95,7 +95,7 @@ impl MachineParams {
         )?;
         if self.n_p == 0 || self.n_p > 64 {
             return Err(PlantParamError {
-                name: "n_p",
+                path: crate::error::PlantParamPath::from_dotted("n_p"),
                 value: self.n_p as f64,
                 requirement: "an integer in 1..=64",
             });
@@ -349,13 +349,13 @@ mod tests {
     fn parameters_are_validated_by_name() {
         let mut p = MachineParams::PAPER;
         p.l_m = 0.2;
-        assert_eq!(p.try_build().unwrap_err().name, "l_m");
+        assert_eq!(p.try_build().unwrap_err().path, "l_m");
         let mut p = MachineParams::PAPER;
         p.r_r = f64::NAN;
-        assert_eq!(p.try_build().unwrap_err().name, "r_r");
+        assert_eq!(p.try_build().unwrap_err().path, "r_r");
         let mut p = MachineParams::PAPER;
         p.n_p = 0;
-        assert_eq!(p.try_build().unwrap_err().name, "n_p");
+        assert_eq!(p.try_build().unwrap_err().path, "n_p");
     }
 
     #[test]

@@ -29,7 +29,7 @@ pub struct MechanicsParams {
 }
 
 impl MechanicsParams {
-    /// The paper's J with this project's f_v (DESIGN.md §2).
+    /// The paper's J with this project's f_v (docs/design.md §2).
     pub const PAPER: Self = Self {
         j: 0.0154,
         f_v: 0.002,
@@ -246,7 +246,10 @@ fn reject(v: [f64; 2], u: [f64; 2]) -> [f64; 2] {
 impl Plant {
     /// A plant at rest, unmagnetized, at t = 0.
     pub fn new(params: PlantParams) -> Result<Self, PlantParamError> {
-        let machine = params.machine.try_build()?;
+        let machine = params
+            .machine
+            .try_build()
+            .map_err(|e| e.within("machine"))?;
         Self::validate_rest(&params)?;
         let mut x = [0.0; N_STATE];
         x[ix::U_DC] = match params.dc_link {
@@ -297,7 +300,7 @@ impl Plant {
     /// speed and position are continuous; the currents follow from the new
     /// inductances.
     pub fn set_machine(&mut self, p: MachineParams) -> Result<(), PlantParamError> {
-        self.machine = p.try_build()?;
+        self.machine = p.try_build().map_err(|e| e.within("machine"))?;
         self.params.machine = p;
         Ok(())
     }

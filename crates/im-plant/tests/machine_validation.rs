@@ -291,12 +291,12 @@ fn parameter_changes_keep_the_states_continuous() {
     // Invalid changes are refused and change nothing.
     let mut bad = MachineParams::PAPER;
     bad.l_m = 1.0;
-    assert_eq!(plant.set_machine(bad).unwrap_err().name, "l_m");
+    assert_eq!(plant.set_machine(bad).unwrap_err().path, "machine.l_m");
     assert_eq!(plant.params().machine, p);
     let err = plant
         .set_mechanics(Mechanics::Free(MechanicsParams { j: -1.0, f_v: 0.0 }))
         .unwrap_err();
-    assert_eq!(err.name, "mechanics.j");
+    assert_eq!(err.path, "mechanics.j");
 }
 
 #[test]

@@ -1,5 +1,5 @@
 //! Every constructor of the plant refuses a non-finite or out-of-range
-//! parameter, naming it (issue 7): the machine, the shaft, the load, the DC
+//! parameter, naming it: the machine, the shaft, the load, the DC
 //! link, the inverter and the three sensors.
 
 use im_plant::InverterParams;
@@ -18,11 +18,11 @@ fn plant_with(f: impl Fn(&mut PlantParams)) -> Result<(), im_plant::PlantParamEr
 /// an out-of-range value).
 fn fields() -> Vec<(&'static str, Check, f64)> {
     vec![
-        ("r_s", |v| plant_with(|p| p.machine.r_s = v), -1.0),
-        ("r_r", |v| plant_with(|p| p.machine.r_r = v), 0.0),
-        ("l_s", |v| plant_with(|p| p.machine.l_s = v), -0.17),
-        ("l_r", |v| plant_with(|p| p.machine.l_r = v), -0.17),
-        ("l_m", |v| plant_with(|p| p.machine.l_m = v), 0.5),
+        ("machine.r_s", |v| plant_with(|p| p.machine.r_s = v), -1.0),
+        ("machine.r_r", |v| plant_with(|p| p.machine.r_r = v), 0.0),
+        ("machine.l_s", |v| plant_with(|p| p.machine.l_s = v), -0.17),
+        ("machine.l_r", |v| plant_with(|p| p.machine.l_r = v), -0.17),
+        ("machine.l_m", |v| plant_with(|p| p.machine.l_m = v), 0.5),
         (
             "mechanics.j",
             |v| plant_with(|p| p.mechanics = Mechanics::Free(MechanicsParams { j: v, f_v: 0.0 })),
@@ -236,7 +236,7 @@ fn every_parameter_refuses_non_finite_values_by_name() {
     for (name, check, _) in fields() {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let e = check(bad).expect_err(name);
-            assert_eq!(e.name, name, "{name} = {bad}: {e}");
+            assert_eq!(e.path, name, "{name} = {bad}: {e}");
             assert!(e.value.is_nan() || e.value == bad);
             assert!(!e.requirement.is_empty());
         }
@@ -247,24 +247,24 @@ fn every_parameter_refuses_non_finite_values_by_name() {
 fn every_parameter_refuses_an_out_of_range_value_by_name() {
     for (name, check, bad) in fields() {
         let e = check(bad).expect_err(name);
-        assert_eq!(e.name, name, "{name} = {bad}: {e}");
+        assert_eq!(e.path, name, "{name} = {bad}: {e}");
     }
     // The integers.
     let n_p = plant_with(|p| p.machine.n_p = 0).unwrap_err();
-    assert_eq!(n_p.name, "n_p");
+    assert_eq!(n_p.path, "machine.n_p");
     let bits = {
         let mut s = CurrentSensorParams::IDEAL_33A;
         s.adc.bits = 17;
         s.validate().unwrap_err()
     };
-    assert_eq!(bits.name, "current_sensor.adc.bits");
+    assert_eq!(bits.path, "current_sensor.adc.bits");
     let lines = EncoderParams {
         lines: 0,
         ..EncoderParams::DEFAULT
     }
     .validate()
     .unwrap_err();
-    assert_eq!(lines.name, "encoder.lines");
+    assert_eq!(lines.path, "encoder.lines");
 }
 
 #[test]
@@ -273,10 +273,10 @@ fn the_defaults_are_valid() {
         // Each constructor accepts its default (here: the paper's value or
         // a neutral one).
         let ok = match name {
-            "r_s" => 1.84,
-            "r_r" => 1.84,
-            "l_s" | "l_r" => 0.17,
-            "l_m" => 0.16,
+            "machine.r_s" => 1.84,
+            "machine.r_r" => 1.84,
+            "machine.l_s" | "machine.l_r" => 0.17,
+            "machine.l_m" => 0.16,
             "mechanics.j" => 0.0154,
             "dc_link.u_dc" => 540.0,
             "dc_link.c" => 1e-3,

@@ -73,7 +73,7 @@ fn detection_text(r: &FaultCaseResult) -> String {
     }
 }
 
-/// The table as Markdown (for the README).
+/// The table as Markdown (`faults.md`).
 pub fn markdown(rows: &[FaultCaseResult]) -> String {
     let mut s = String::from(
         "| fault | injection | reported (kind, value, limit) | detected after | bound | reaction | |\n|---|---|---|---|---|---|---|\n",

@@ -5,6 +5,7 @@
 use closed_loop::board::Sampling;
 use closed_loop::case::Event;
 use erl_core::DriveSettings;
+use im_plant::PlantParamPath;
 use im_plant::inverter::{InverterModel, InverterParams};
 use im_plant::machine::MachineParams;
 use im_plant::plant::{DcLink, LoadTorque, Mechanics, MechanicsParams, Plant, PlantParams};
@@ -149,6 +150,22 @@ fn steps(source: &str, key: &str, steps: &[[f64; 2]], duration: f64) -> Result<(
     Ok(())
 }
 
+/// The file's key of an im-plant parameter: `plant.` and its path, where
+/// the file's tables differ from im-plant's structs: the capacitor's source
+/// voltage is `dc_link.u_dc` as the stiff bus's, the ADC's fields sit in
+/// the current sensor's table, and the channel's own errors are indexed.
+fn plant_key(path: &PlantParamPath, channel: Option<usize>) -> String {
+    match (path.segments(), channel) {
+        (["load", f], _) => format!("load.{f}"),
+        (["dc_link", "u_source"], _) => "plant.dc_link.u_dc".into(),
+        (["current_sensor", "adc", f], _) => format!("plant.current_sensor.{f}"),
+        (["current_sensor", f @ ("gain_error" | "offset")], Some(k)) => {
+            format!("plant.current_sensor.{f}[{k}]")
+        }
+        _ => format!("plant.{path}"),
+    }
+}
+
 fn plant_reason(x: &im_plant::PlantParamError) -> String {
     format!("{} must be {}", x.value, x.requirement)
 }
@@ -158,9 +175,10 @@ pub(super) fn plant(source: &str, file: &ScenarioFile) -> Result<PlantParts, Sce
     let e = |key: &str, reason: String| err(source, key, reason);
     let p = &file.plant;
     let machine: MachineParams = p.machine.params();
-    machine
-        .try_build()
-        .map_err(|x| e(&format!("plant.machine.{}", x.name), plant_reason(&x)))?;
+    machine.try_build().map_err(|x| {
+        let x = x.within("machine");
+        e(&plant_key(&x.path, None), plant_reason(&x))
+    })?;
     let mechanics = Mechanics::Free(MechanicsParams {
         j: p.mechanics.j,
         f_v: p.mechanics.f_v,
@@ -183,15 +201,7 @@ pub(super) fn plant(source: &str, file: &ScenarioFile) -> Result<PlantParts, Sce
         },
         dc_link,
     };
-    Plant::new(plant).map_err(|x| {
-        let key = match x.name {
-            n if n.starts_with("mechanics.") || n.starts_with("dc_link.") => format!("plant.{n}"),
-            n if n.starts_with("load.") => n.to_string(),
-            n => format!("plant.machine.{n}"),
-        };
-        let key = key.replace("dc_link.u_source", "dc_link.u_dc");
-        e(&key, plant_reason(&x))
-    })?;
+    Plant::new(plant).map_err(|x| e(&plant_key(&x.path, None), plant_reason(&x)))?;
     let inverter = InverterParams {
         model: match p.inverter.model {
             InverterKind::Switching => InverterModel::Switching,
@@ -203,7 +213,7 @@ pub(super) fn plant(source: &str, file: &ScenarioFile) -> Result<PlantParts, Sce
     };
     inverter
         .try_build()
-        .map_err(|x| e(&format!("plant.{}", x.name), plant_reason(&x)))?;
+        .map_err(|x| e(&plant_key(&x.path, None), plant_reason(&x)))?;
     let cs = &p.current_sensor;
     let mut current_sensors = [CurrentSensorParams::IDEAL_33A; 3];
     for (k, c) in current_sensors.iter_mut().enumerate() {
@@ -218,17 +228,8 @@ pub(super) fn plant(source: &str, file: &ScenarioFile) -> Result<PlantParts, Sce
                 bits: cs.bits,
             },
         };
-        c.validate().map_err(|x| {
-            // The file spells the ADC's fields in the sensor's table.
-            let key = x.name.replace("current_sensor.adc.", "current_sensor.");
-            let key = match key.as_str() {
-                "current_sensor.gain_error" | "current_sensor.offset" => {
-                    format!("plant.{key}[{k}]")
-                }
-                _ => format!("plant.{key}"),
-            };
-            e(&key, plant_reason(&x))
-        })?;
+        c.validate()
+            .map_err(|x| e(&plant_key(&x.path, Some(k)), plant_reason(&x)))?;
     }
     let bus_sensor = BusSensorParams {
         ratio: p.bus_sensor.ratio,
@@ -237,7 +238,7 @@ pub(super) fn plant(source: &str, file: &ScenarioFile) -> Result<PlantParts, Sce
     };
     bus_sensor
         .validate()
-        .map_err(|x| e(&format!("plant.{}", x.name), plant_reason(&x)))?;
+        .map_err(|x| e(&plant_key(&x.path, None), plant_reason(&x)))?;
     let encoder = EncoderParams {
         lines: p.encoder.lines,
         quadrature: p.encoder.quadrature,
@@ -246,7 +247,7 @@ pub(super) fn plant(source: &str, file: &ScenarioFile) -> Result<PlantParts, Sce
     };
     encoder
         .validate()
-        .map_err(|x| e(&format!("plant.{}", x.name), plant_reason(&x)))?;
+        .map_err(|x| e(&plant_key(&x.path, None), plant_reason(&x)))?;
     Ok(PlantParts {
         plant,
         inverter,
@@ -329,26 +330,22 @@ pub(super) fn events(
     for (ev, &k) in resolved.iter().zip(order) {
         closed_loop::run::apply_event(&mut p, ev).map_err(|x| {
             let f = &file[k];
-            let key = if let Some(field) = x.name.strip_prefix("mechanics.") {
-                format!("events[{k}].mechanics.{field}")
-            } else {
-                let sets = |m: &Option<super::schema::MachinePatch>| {
-                    m.as_ref().is_some_and(|m| m.get(x.name).is_some())
-                };
-                if sets(&f.machine_scale) {
-                    format!("events[{k}].machine_scale.{}", x.name)
-                } else if sets(&f.machine) {
-                    format!("events[{k}].machine.{}", x.name)
-                } else {
-                    format!("events[{k}]")
-                }
+            let name = x.name();
+            let sets = |m: &Option<super::schema::MachinePatch>| {
+                m.as_ref().is_some_and(|m| m.get(name).is_some())
+            };
+            let key = match x.path.segments() {
+                ["mechanics", field] => format!("events[{k}].mechanics.{field}"),
+                _ if sets(&f.machine_scale) => format!("events[{k}].machine_scale.{name}"),
+                _ if sets(&f.machine) => format!("events[{k}].machine.{name}"),
+                _ => format!("events[{k}]"),
             };
             err(
                 source,
                 key,
                 format!(
                     "the plant's {} becomes {}, but must be {} (events apply cumulatively, in time order)",
-                    x.name, x.value, x.requirement
+                    x.path, x.value, x.requirement
                 ),
             )
         })?;
