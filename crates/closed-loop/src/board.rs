@@ -55,15 +55,25 @@ pub struct HostBoard {
     pub now: Instant,
     /// The random source of the sensor noise.
     pub rng: Rng,
-    /// The hardware break input, set from outside (a latched trip).
-    pub hardware_fault: bool,
-    /// The inverter's overcurrent comparator (A): the break input is active
-    /// while a phase current exceeds it at a sampling instant (`None`: no
-    /// comparator modelled).
-    pub hw_trip_level: Option<f64>,
-    /// A leg whose gate signal is stuck at a duty (0 or 1) while the
-    /// outputs are enabled (a failed gate driver); `None` normally.
-    pub stuck_leg: Option<(usize, f64)>,
+}
+
+/// A board the closed loop can run: the hardware traits, the simulated
+/// board underneath, and the plant's advance over one period.
+pub trait SimBoard: InverterBoard {
+    /// The simulated board underneath (the plant, the time, the outputs).
+    fn host(&self) -> &HostBoard;
+
+    /// The same, mutable.
+    fn host_mut(&mut self) -> &mut HostBoard;
+
+    /// Runs the plant over one period of `t_s` seconds; `gate` may change
+    /// the duties that reach the legs in this period (`None`: switches off).
+    fn advance_with<F: FnOnce(&mut Option<[f64; 3]>)>(&mut self, t_s: f64, gate: F);
+
+    /// Runs the plant over one period with the duties as written.
+    fn advance(&mut self, t_s: f64) {
+        self.advance_with(t_s, |_| {});
+    }
 }
 
 /// Counts per revolution of the exact position in the ideal setting (2²⁴).
@@ -124,17 +134,24 @@ impl Sampling {
     }
 }
 
-impl HostBoard {
+impl SimBoard for HostBoard {
+    fn host(&self) -> &HostBoard {
+        self
+    }
+
+    fn host_mut(&mut self) -> &mut HostBoard {
+        self
+    }
+
     /// Runs the plant over one period of `t_s` seconds with the duties that
     /// apply now, then moves the pending duties in (digital) — or applies the
     /// latest duties at once (ideal).
-    pub fn advance(&mut self, t_s: f64) {
+    #[inline]
+    fn advance_with<F: FnOnce(&mut Option<[f64; 3]>)>(&mut self, t_s: f64, gate: F) {
         if !self.delayed {
             self.active = if self.enabled { self.pending } else { None };
         }
-        if let (Some((k, d)), Some(active)) = (self.stuck_leg, self.active.as_mut()) {
-            active[k.min(2)] = d;
-        }
+        gate(&mut self.active);
         self.inverter.run_period(&mut self.plant, self.active, t_s);
         if self.delayed {
             self.active = if self.enabled { self.pending } else { None };
@@ -207,15 +224,11 @@ impl ThreePhasePwm for HostBoard {
     }
 }
 
+/// No overcurrent comparator is modelled on the plain board
+/// ([`crate::faulty::FaultyBoard`] adds one).
 impl FaultInput for HostBoard {
     fn is_tripped(&mut self) -> bool {
-        let comparator = self.hw_trip_level.is_some_and(|level| {
-            self.plant
-                .phase_currents()
-                .iter()
-                .any(|i| i.is_nan() || i.abs() > level)
-        });
-        self.hardware_fault || comparator
+        false
     }
 }
 

@@ -12,6 +12,7 @@
 
 pub mod board;
 pub mod case;
+pub mod faulty;
 pub mod row;
 pub mod run;
 

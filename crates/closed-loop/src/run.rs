@@ -12,17 +12,17 @@ use erl_core::{
 use im_plant::Rng;
 use im_plant::plant::{LoadTorque, Mechanics, Plant};
 
-use crate::board::HostBoard;
+use crate::board::{HostBoard, SimBoard};
 use crate::case::{Case, CaseError, Cursor, Event, Start, Step};
 use crate::row::{Row, record};
 
 /// What a run does between the plant and the drive (fault injection, like
 /// smoltcp's `FaultInjector` between a device and the stack).
-pub trait Hook {
+pub trait Hook<B = HostBoard> {
     /// Called before period `k` (time `t`): may change the board and the
     /// plant (a disconnected phase, a bus sag, a jammed shaft) or the drive
     /// (a reset).
-    fn before_step(&mut self, _k: usize, _t: f64, _board: &mut HostBoard, _drive: &mut Drive) {}
+    fn before_step(&mut self, _k: usize, _t: f64, _board: &mut B, _drive: &mut Drive) {}
 
     /// True to skip the drive's step in period `k`: the interrupt did not
     /// run (a missed deadline, a hung processor). The PWM keeps its last
@@ -40,7 +40,7 @@ pub trait Hook {
 }
 
 /// No hook.
-impl Hook for () {}
+impl<B> Hook<B> for () {}
 
 /// Measures each `Drive::step` (the PIL image counts instructions).
 pub trait Meter {
@@ -125,9 +125,6 @@ pub fn board<S, E>(case: &Case<S, E>, plant: Plant) -> Result<HostBoard, CaseErr
         delayed: case.sampling.delayed(),
         now: Instant::ZERO,
         rng: Rng::new(case.seed),
-        hardware_fault: false,
-        hw_trip_level: None,
-        stuck_leg: None,
     })
 }
 
@@ -148,10 +145,22 @@ pub fn run<S: AsRef<[Step]>, E: AsRef<[Event]>>(
     meter: &mut impl Meter,
     sink: &mut impl Sink,
 ) -> Result<Outcome, CaseError> {
+    run_on(case, |b| b, hook, meter, sink)
+}
+
+/// [`run`] on the board `wrap` makes of the case's [`HostBoard`] (a
+/// [`crate::faulty::FaultyBoard`] around it, say).
+pub fn run_on<S: AsRef<[Step]>, E: AsRef<[Event]>, B: SimBoard>(
+    case: &Case<S, E>,
+    wrap: impl FnOnce(HostBoard) -> B,
+    hook: &mut impl Hook<B>,
+    meter: &mut impl Meter,
+    sink: &mut impl Sink,
+) -> Result<Outcome, CaseError> {
     let t_s = case.t_s;
     let cfg = case.drive.try_build().map_err(CaseError::Drive)?;
     let mut drive = Drive::new(cfg);
-    let mut b = board(case, initial_plant(case)?)?;
+    let mut b = wrap(board(case, initial_plant(case)?)?);
     match case.start {
         Start::Magnetized { .. } => drive.start_magnetized(case.mode),
         Start::Rest => drive.command(Command::Run(case.mode)),
@@ -166,11 +175,12 @@ pub fn run<S: AsRef<[Step]>, E: AsRef<[Event]>>(
     let rows = sink.wants_rows();
     for k in 0..case.periods as usize {
         let t = k as f64 * t_s;
-        b.now = Instant::from_nanos(libm::round(t * 1e9) as u64);
+        let now = Instant::from_nanos(libm::round(t * 1e9) as u64);
+        b.host_mut().now = now;
         while let Some(ev) = events.get(next_event)
             && ev.at <= t + 1e-12
         {
-            apply_event(&mut b.plant, ev).map_err(|error| CaseError::Plant {
+            apply_event(&mut b.host_mut().plant, ev).map_err(|error| CaseError::Plant {
                 event: Some(next_event),
                 error,
             })?;
@@ -178,7 +188,8 @@ pub fn run<S: AsRef<[Step]>, E: AsRef<[Event]>>(
         }
         let t_l = load.value(t);
         if t_l != t_l_now {
-            b.plant
+            b.host_mut()
+                .plant
                 .set_load(LoadTorque {
                     t0: t_l,
                     k1: case.plant.load.k1,
@@ -209,7 +220,6 @@ pub fn run<S: AsRef<[Step]>, E: AsRef<[Event]>>(
             // complete before the first reading, the step cannot start
             // before it (its input passes through a barrier after it), and
             // its result and stores are complete before the second.
-            let now = b.now;
             let mut m = read_measurements(&mut b, now);
             hook.measure(k, t, &mut m);
             let m = black_box(m);
@@ -225,7 +235,7 @@ pub fn run<S: AsRef<[Step]>, E: AsRef<[Event]>>(
             }
         }
         if rows {
-            sink.row(&record(t, &drive, &b));
+            sink.row(&record(t, &drive, b.host()));
         }
         b.advance(t_s);
     }

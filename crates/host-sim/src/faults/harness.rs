@@ -3,6 +3,7 @@
 
 use closed_loop::board::HostBoard;
 use closed_loop::case::CaseError;
+use closed_loop::faulty::FaultyBoard;
 use closed_loop::run::Hook;
 use erl_core::{
     Command, CommandError, ControlMode, Drive, DriveConfig, Fault, FaultKind, Instant,
@@ -71,23 +72,27 @@ pub(super) struct Harness<'a> {
     pub(super) load: Option<LoadTorque>,
 }
 
+/// The board of every case: the comparator armed at 1.25 × the software
+/// threshold, a leg's gate signal for the stuck-leg case.
+type Board = FaultyBoard<HostBoard>;
+
 impl Harness<'_> {
-    fn inject(&mut self, b: &mut HostBoard) {
+    fn inject(&mut self, b: &mut Board) {
         match self.spec.inject {
-            Injection::PhaseOpen(k) => b.plant.set_open_phase(Some(k)),
+            Injection::PhaseOpen(k) => b.inner.plant.set_open_phase(Some(k)),
             Injection::Bus(u) => {
-                self.dc_link = Some(b.plant.params().dc_link);
-                let _ = b.plant.set_dc_link(DcLink::Stiff(u));
+                self.dc_link = Some(b.inner.plant.params().dc_link);
+                let _ = b.inner.plant.set_dc_link(DcLink::Stiff(u));
             }
             Injection::LoadJam => {
-                self.mechanics = Some(b.plant.params().mechanics);
-                let _ = b.plant.set_speed(0.0);
-                let _ = b.plant.set_mechanics(Mechanics::FixedSpeed);
+                self.mechanics = Some(b.inner.plant.params().mechanics);
+                let _ = b.inner.plant.set_speed(0.0);
+                let _ = b.inner.plant.set_mechanics(Mechanics::FixedSpeed);
             }
             Injection::OverhaulingLoad(t0) => {
-                let load = b.plant.params().load;
+                let load = b.inner.plant.params().load;
                 self.load = Some(load);
-                let _ = b.plant.set_load(LoadTorque { t0, ..load });
+                let _ = b.inner.plant.set_load(LoadTorque { t0, ..load });
             }
             Injection::LegStuck(k, d) => b.stuck_leg = Some((k, d)),
             Injection::WatchdogHang => self.hang = true,
@@ -95,22 +100,22 @@ impl Harness<'_> {
         }
     }
 
-    fn remove(&mut self, b: &mut HostBoard) {
+    fn remove(&mut self, b: &mut Board) {
         match self.spec.inject {
-            Injection::PhaseOpen(_) => b.plant.set_open_phase(None),
+            Injection::PhaseOpen(_) => b.inner.plant.set_open_phase(None),
             Injection::LegStuck(..) => b.stuck_leg = None,
             _ => {}
         }
         if let Some(dc) = self.dc_link.take() {
-            let _ = b.plant.set_dc_link(dc);
+            let _ = b.inner.plant.set_dc_link(dc);
         }
         if let Some(m) = self.mechanics.take() {
-            let _ = b.plant.set_mechanics(m);
+            let _ = b.inner.plant.set_mechanics(m);
         }
         if self.load.take().is_some() {
             // A viscous brake (0.1 N·m per rad/s) brings the shaft back
             // below the limit and towards rest without reversing it.
-            let _ = b.plant.set_load(LoadTorque {
+            let _ = b.inner.plant.set_load(LoadTorque {
                 t0: 0.0,
                 k1: 0.1,
                 k2: 0.0,
@@ -118,11 +123,18 @@ impl Harness<'_> {
         }
     }
 
-    fn onset_now(&self, b: &HostBoard) -> bool {
+    fn onset_now(&self, b: &Board) -> bool {
         match self.spec.onset {
             Onset::Injection => true,
-            Onset::PlantCurrent(level) => b.plant.phase_currents().iter().any(|i| i.abs() > level),
-            Onset::Overspeed => b.plant.speed().abs() > self.cfg.settings().limits.omega_max as f64,
+            Onset::PlantCurrent(level) => b
+                .inner
+                .plant
+                .phase_currents()
+                .iter()
+                .any(|i| i.abs() > level),
+            Onset::Overspeed => {
+                b.inner.plant.speed().abs() > self.cfg.settings().limits.omega_max as f64
+            }
             Onset::Temperature => {
                 self.temperature > self.cfg.settings().limits.temperature_max as f64
             }
@@ -130,8 +142,8 @@ impl Harness<'_> {
     }
 }
 
-impl Hook for Harness<'_> {
-    fn before_step(&mut self, _k: usize, t: f64, b: &mut HostBoard, drive: &mut Drive) {
+impl Hook<Board> for Harness<'_> {
+    fn before_step(&mut self, _k: usize, t: f64, b: &mut Board, drive: &mut Drive) {
         let t_s = self.cfg.settings().t_s as f64;
         if self.stage == Stage::Before && t >= T_INJECT - 1e-12 {
             self.stage = Stage::Active;
@@ -158,7 +170,7 @@ impl Hook for Harness<'_> {
             *drive = Drive::new(self.cfg);
             drive.trip(
                 FaultKind::WatchdogReset,
-                b.now,
+                b.inner.now,
                 WATCHDOG as f32,
                 WATCHDOG as f32,
             );
@@ -167,7 +179,7 @@ impl Hook for Harness<'_> {
             return;
         };
         if matches!(self.stage, Stage::Active | Stage::Removed) {
-            if b.enabled {
+            if b.inner.enabled {
                 self.f.off = false;
             }
             if drive.mode() != Mode::Fault {
@@ -330,34 +342,16 @@ fn run_case(sc: &Scenario, spec: &Spec) -> FaultCaseResult {
         mechanics: None,
         load: None,
     };
-    let mut hooked = WithComparator { inner: &mut h };
-    let outcome = closed_loop::run::run(case, &mut hooked, &mut (), &mut ());
+    let board = |b| FaultyBoard {
+        comparator: Some(COMPARATOR),
+        ..FaultyBoard::new(b)
+    };
+    let outcome = closed_loop::run::run_on(case, board, &mut h, &mut (), &mut ());
     if let Err(e) = outcome {
         failures.push(Failure::DidNotRun(e));
     }
     failures.extend(verdict(&h.f, spec, sc.meta.duration));
     result(spec, h.f, failures)
-}
-
-/// The board's comparator armed around a harness.
-struct WithComparator<'a, 'b> {
-    inner: &'a mut Harness<'b>,
-}
-
-impl Hook for WithComparator<'_, '_> {
-    fn before_step(&mut self, k: usize, t: f64, b: &mut HostBoard, d: &mut Drive) {
-        b.hw_trip_level = Some(COMPARATOR);
-        self.inner.before_step(k, t, b, d);
-    }
-    fn skip_step(&mut self, k: usize, t: f64) -> bool {
-        self.inner.skip_step(k, t)
-    }
-    fn measure(&mut self, k: usize, t: f64, m: &mut Measurements) {
-        self.inner.measure(k, t, m);
-    }
-    fn after_step(&mut self, k: usize, t: f64, o: &Result<PwmCommand, Fault>) {
-        self.inner.after_step(k, t, o);
-    }
 }
 
 /// Runs every case.

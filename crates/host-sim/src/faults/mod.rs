@@ -3,10 +3,12 @@
 //! # Design
 //! Each case runs the digital drive at 100 rad/s under 5 N·m (the
 //! `speed-steps` drive, board and plant) and injects one fault at 0.3 s
-//! through a [`closed_loop::run::Hook`]: between the plant and the drive, as
-//! smoltcp's `FaultInjector` sits between a device and the stack. Plant and
-//! board faults change the plant (an open phase, a bus step, a jammed shaft,
-//! an overhauling load, a stuck gate signal); sensor faults change the
+//! on a [`closed_loop::faulty::FaultyBoard`] around the simulated board (as
+//! smoltcp's `FaultInjector` wraps a device: the same hardware traits, with
+//! the power stage's faults added) and through a [`closed_loop::run::Hook`]
+//! between the plant and the drive. Plant faults change the plant (an open
+//! phase, a bus step, a jammed shaft, an overhauling load); the wrapper
+//! carries the stuck gate signal and the comparator; sensor faults change the
 //! measurements the drive receives (stuck, offset, NaN, stale, encoder cut
 //! or noise, a gain drift, a hot heatsink); timing faults skip the drive's
 //! step (a missed deadline, a hung processor that the modelled watchdog
