@@ -63,7 +63,7 @@ fn the_monte_carlo_sweep_has_zero_false_trips() {
     let tripped: Vec<_> = rows
         .iter()
         .filter(|r| r.metrics.fault.is_some())
-        .map(|r| (r.index, r.metrics.fault.clone()))
+        .map(|r| (r.index, r.metrics.fault))
         .collect();
     assert!(
         tripped.is_empty(),

@@ -371,9 +371,11 @@ pub fn ripple_rms(x: &[f64], window: usize) -> f64 {
         return 0.0;
     }
     let mut prefix = Vec::with_capacity(x.len() + 1);
-    prefix.push(0.0);
+    let mut acc = 0.0;
+    prefix.push(acc);
     for v in x {
-        prefix.push(prefix.last().unwrap() + v);
+        acc += v;
+        prefix.push(acc);
     }
     let half = window / 2;
     let mut sum = 0.0;

@@ -208,6 +208,17 @@ fn bad_files_exit_with_status_2_naming_file_key_and_reason() {
         stderr.starts_with("error: speed-steps: controller.limits.omega_max: "),
         "{stderr}"
     );
+    // A run that would not fit in memory is refused before it starts.
+    let e = Scenario::load(
+        "speed-steps",
+        &[
+            ("duration".into(), "1e4".into()),
+            ("sampling.t_s".into(), "1e-6".into()),
+        ],
+    )
+    .unwrap_err();
+    assert_eq!(e.key, "duration", "{e}");
+    assert!(e.reason.contains("at most 1e7"), "{e}");
     let (code, stderr) = host_sim(&["compare", "speed-steps", "--variants", "smc-typo"]);
     assert_eq!(code, 2, "{stderr}");
 }

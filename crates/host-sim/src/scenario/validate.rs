@@ -14,6 +14,9 @@ use im_plant::sensors::{Adc, BusSensorParams, CurrentSensorParams, EncoderParams
 use super::schema::{DcLinkKind, EventSection, InverterKind, ScenarioFile};
 use super::{ScenarioError, err};
 
+/// Most periods (rows) of a run.
+const MAX_PERIODS: f64 = 1e7;
+
 /// The plant's parameters, validated.
 pub(super) struct PlantParts {
     pub plant: PlantParams,
@@ -38,6 +41,18 @@ pub(super) fn run(source: &str, file: &ScenarioFile) -> Result<(), ScenarioError
         return Err(e(
             "sampling.t_s",
             format!("{} s: must be in [1e-6, 1e-2]", s.t_s),
+        ));
+    }
+    // Every period is a row in memory (about 0.2 kB).
+    if file.duration / s.t_s > MAX_PERIODS {
+        return Err(e(
+            "duration",
+            format!(
+                "{} s at sampling.t_s = {} s is {:.3e} periods: at most {MAX_PERIODS:e}",
+                file.duration,
+                s.t_s,
+                file.duration / s.t_s
+            ),
         ));
     }
     steps(
@@ -89,11 +104,25 @@ pub(super) fn run(source: &str, file: &ScenarioFile) -> Result<(), ScenarioError
             g.output_interval > 0.0 && g.output_interval <= file.duration,
             "in (0, duration] s",
         ),
-        ("grid.h", g.h, g.h > 0.0 && g.h <= 1e-3, "in (0, 1e-3] s"),
+        (
+            "grid.h",
+            g.h,
+            g.h >= 1e-9 && g.h <= 1e-3,
+            "in [1e-9, 1e-3] s",
+        ),
     ] {
         if !ok {
             return Err(e(name, format!("{v}: must be {req}")));
         }
+    }
+    if file.duration / g.output_interval > MAX_PERIODS {
+        return Err(e(
+            "grid.output_interval",
+            format!(
+                "{} s over {} s is more than {MAX_PERIODS:e} rows",
+                g.output_interval, file.duration
+            ),
+        ));
     }
     let cmp = &file.compare;
     for (name, v) in [
