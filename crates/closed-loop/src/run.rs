@@ -16,8 +16,9 @@ use crate::board::{HostBoard, SimBoard};
 use crate::case::{Case, CaseError, Cursor, Event, Start, Step};
 use crate::row::{Row, record};
 
-/// What a run does between the plant and the drive (fault injection, like
-/// smoltcp's `FaultInjector` between a device and the stack).
+/// What a run does between the plant and the drive: the fault harness's
+/// plant faults, reading faults and command sequence (the power stage's
+/// faults are on the board, [`crate::faulty::FaultyBoard`]).
 pub trait Hook<B = HostBoard> {
     /// Called before period `k` (time `t`): may change the board and the
     /// plant (a disconnected phase, a bus sag, a jammed shaft) or the drive
