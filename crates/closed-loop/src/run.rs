@@ -32,10 +32,6 @@ pub trait Hook<B = HostBoard> {
         false
     }
 
-    /// The measurements as the drive will see them in period `k`, after the
-    /// board read them: a stuck, offset or broken sensor, a stale sample.
-    fn measure(&mut self, _k: usize, _t: f64, _m: &mut Measurements) {}
-
     /// The step's outcome in period `k`.
     fn after_step(&mut self, _k: usize, _t: f64, _outcome: &Result<PwmCommand, Fault>) {}
 }
@@ -215,15 +211,12 @@ pub fn run_on<S: AsRef<[Step]>, E: AsRef<[Event]>, B: SimBoard>(
         };
         hook.before_step(k, t, &mut b, &mut drive);
         if !hook.skip_step(k, t) {
-            // `control_period`, with the hook between the sensors and the
-            // drive and the meter around the step alone. The `black_box`es
+            // `control_period`, with the meter around the step alone. The `black_box`es
             // are compiler barriers (opaque asm): the measurements are
             // complete before the first reading, the step cannot start
             // before it (its input passes through a barrier after it), and
             // its result and stores are complete before the second.
-            let mut m = read_measurements(&mut b, now);
-            hook.measure(k, t, &mut m);
-            let m = black_box(m);
+            let m = black_box(read_measurements(&mut b, now));
             meter.start();
             let outcome = black_box(step(&mut drive, black_box(&m)));
             meter.stop(drive.mode());

@@ -1,6 +1,7 @@
 //! The fault table as data: what is injected, what must be reported, and
 //! how fast.
 
+use closed_loop::faulty::SensorFault;
 use erl_core::{Channel, DriveSettings, FaultKind, Phase};
 
 use super::WATCHDOG;
@@ -38,6 +39,22 @@ pub(super) enum Injection {
     WatchdogHang,
     /// The heatsink heats at this rate (°C/s) from 45 °C.
     Heating(f64),
+}
+
+impl Injection {
+    /// The reading fault this injection puts on the board, if it is one.
+    pub(super) const fn sensor_fault(self) -> Option<SensorFault> {
+        Some(match self {
+            Self::CurrentStuck(k) => SensorFault::CurrentStuck(k),
+            Self::CurrentOffset(k, a) => SensorFault::CurrentOffset(k, a),
+            Self::CurrentNonFinite(k) => SensorFault::CurrentNonFinite(k),
+            Self::StaleSample => SensorFault::StaleSample,
+            Self::SensorGain(g) => SensorFault::Gain(g),
+            Self::EncoderCut => SensorFault::EncoderCut,
+            Self::EncoderNoise(n) => SensorFault::EncoderNoise(n),
+            _ => return None,
+        })
+    }
 }
 
 /// From when the detection time is counted.

@@ -6,10 +6,8 @@ use closed_loop::case::CaseError;
 use closed_loop::faulty::FaultyBoard;
 use closed_loop::run::Hook;
 use erl_core::{
-    Command, CommandError, ControlMode, Drive, DriveConfig, Fault, FaultKind, Instant,
-    Measurements, Mode, PwmCommand,
+    Command, CommandError, ControlMode, Drive, DriveConfig, Fault, FaultKind, Mode, PwmCommand,
 };
-use im_plant::Rng;
 use im_plant::plant::{DcLink, LoadTorque, Mechanics};
 
 use super::catalogue::{COMPARATOR, Injection, Onset, Spec, specs};
@@ -59,10 +57,6 @@ pub(super) struct Harness<'a> {
     pub(super) mode: ControlMode,
     pub(super) stage: Stage,
     pub(super) f: Finding,
-    pub(super) rng: Rng,
-    pub(super) stuck: Option<f32>,
-    pub(super) frozen_at: Option<Instant>,
-    pub(super) frozen_count: Option<u32>,
     pub(super) removed_at: f64,
     pub(super) skipped: usize,
     pub(super) hang: bool,
@@ -78,6 +72,7 @@ type Board = FaultyBoard<HostBoard>;
 
 impl Harness<'_> {
     fn inject(&mut self, b: &mut Board) {
+        b.set_sensor_fault(self.spec.inject.sensor_fault());
         match self.spec.inject {
             Injection::PhaseOpen(k) => b.inner.plant.set_open_phase(Some(k)),
             Injection::Bus(u) => {
@@ -101,6 +96,7 @@ impl Harness<'_> {
     }
 
     fn remove(&mut self, b: &mut Board) {
+        b.set_sensor_fault(None);
         match self.spec.inject {
             Injection::PhaseOpen(_) => b.inner.plant.set_open_phase(None),
             Injection::LegStuck(..) => b.stuck_leg = None,
@@ -156,6 +152,7 @@ impl Hook<Board> for Harness<'_> {
                 } else {
                     0.0
                 };
+            b.temperature = Some(self.temperature as f32);
         }
         if self.stage == Stage::Active && self.f.onset.is_none() && self.onset_now(b) {
             self.f.onset = Some(t);
@@ -228,55 +225,6 @@ impl Hook<Board> for Harness<'_> {
         }
     }
 
-    fn measure(&mut self, _k: usize, _t: f64, m: &mut Measurements) {
-        if let Injection::Heating(_) = self.spec.inject {
-            m.temperature = Some(self.temperature as f32);
-        }
-        if self.stage != Stage::Active {
-            return;
-        }
-        match self.spec.inject {
-            Injection::CurrentStuck(k) => {
-                if let Some(i) = m.i_abc.as_mut() {
-                    let v = *self.stuck.get_or_insert(i[k]);
-                    i[k] = v;
-                }
-            }
-            Injection::CurrentOffset(k, a) => {
-                if let Some(i) = m.i_abc.as_mut() {
-                    i[k] += a;
-                }
-            }
-            Injection::CurrentNonFinite(k) => {
-                if let Some(i) = m.i_abc.as_mut() {
-                    i[k] = f32::NAN;
-                }
-            }
-            Injection::StaleSample => {
-                m.i_sampled_at = *self.frozen_at.get_or_insert(m.i_sampled_at);
-            }
-            Injection::SensorGain(g) => {
-                if let Some(i) = m.i_abc.as_mut() {
-                    for x in i.iter_mut() {
-                        *x *= g;
-                    }
-                }
-            }
-            Injection::EncoderCut => {
-                if let Some(c) = m.encoder_count {
-                    m.encoder_count = Some(*self.frozen_count.get_or_insert(c));
-                }
-            }
-            Injection::EncoderNoise(n) => {
-                if let Some(c) = m.encoder_count {
-                    let noise = (self.rng.uniform() * 2.0 - 1.0) * n as f64;
-                    m.encoder_count = Some(c.wrapping_add(noise as i32 as u32));
-                }
-            }
-            _ => {}
-        }
-    }
-
     fn after_step(&mut self, _k: usize, t: f64, outcome: &Result<PwmCommand, Fault>) {
         let Err(fault) = outcome else { return };
         match self.stage {
@@ -330,10 +278,6 @@ fn run_case(sc: &Scenario, spec: &Spec) -> FaultCaseResult {
             latched: true,
             ..Finding::default()
         },
-        rng: Rng::new(7),
-        stuck: None,
-        frozen_at: None,
-        frozen_count: None,
         removed_at: f64::INFINITY,
         skipped: 0,
         hang: false,
@@ -342,9 +286,10 @@ fn run_case(sc: &Scenario, spec: &Spec) -> FaultCaseResult {
         mechanics: None,
         load: None,
     };
-    let board = |b| FaultyBoard {
-        comparator: Some(COMPARATOR),
-        ..FaultyBoard::new(b)
+    let board = |b| {
+        let mut b = FaultyBoard::new(b, 7);
+        b.comparator = Some(COMPARATOR);
+        b
     };
     let outcome = closed_loop::run::run_on(case, board, &mut h, &mut (), &mut ());
     if let Err(e) = outcome {
