@@ -2,15 +2,15 @@
 //!
 //! # Design
 //! Each case runs the digital drive at 100 rad/s under 5 N·m (the
-//! `speed-steps` drive, board and plant) and injects one fault at 0.3 s
-//! on a [`closed_loop::faulty::FaultyBoard`] around the simulated board (as
-//! smoltcp's `FaultInjector` wraps a device: the same hardware traits, with
-//! the power stage's faults added) and through a [`closed_loop::run::Hook`]
-//! between the plant and the drive. Plant faults change the plant (an open
-//! phase, a bus step, a jammed shaft, an overhauling load); the wrapper
-//! carries the stuck gate signal and the comparator; sensor faults change the
-//! measurements the drive receives (stuck, offset, NaN, stale, encoder cut
-//! or noise, a gain drift, a hot heatsink); timing faults skip the drive's
+//! `speed-steps` drive, board and plant) and injects one fault at 0.3 s.
+//! Board faults are injected by a [`closed_loop::faulty::FaultyBoard`]
+//! around the simulated board, which implements the same hardware traits
+//! (as smoltcp's `FaultInjector` wraps a device): the readings the drive
+//! receives (a stuck, offset or NaN current, a stale sample, an encoder cut
+//! or noise, a gain drift, a hot heatsink) and the power stage (a stuck gate
+//! signal, the overcurrent comparator). Plant faults change the plant
+//! through the run's [`closed_loop::run::Hook`] (an open phase, a bus step,
+//! a jammed shaft, an overhauling load); timing faults skip the drive's
 //! step (a missed deadline, a hung processor that the modelled watchdog
 //! resets). The board's overcurrent comparator is armed at 1.25 × the
 //! software threshold in every case.

@@ -4,7 +4,7 @@
 //! # Design
 //! A scenario is read in four stages, and any error stops it before the
 //! simulation starts, naming the key path and the reason:
-//! 1. TOML text → a value tree ([`tree`]); `extends = "<name or path>"`
+//! 1. TOML text → a value tree (`tree`); `extends = "<name or path>"`
 //!    merges the file over its base, and `--set key=value` overrides are
 //!    applied to the tree.
 //! 2. The tree → typed structs with `deny_unknown_fields` ([`schema`],
@@ -12,7 +12,7 @@
 //!    unknown key is reported with its path
 //!    (`controller.speed.reaching.delta0`).
 //! 3. The typed structs → erl-core `DriveSettings` and im-plant parameters
-//!    ([`resolve`]), each validated by its own `try_build` ([`validate`]);
+//!    (`resolve`), each validated by its own `try_build` (`validate`);
 //!    their errors name the parameter by the same path. The events are
 //!    checked by applying them to the plant exactly as the run does:
 //!    cumulatively, in time order.
