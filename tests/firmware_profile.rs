@@ -36,17 +36,17 @@ fn on_the_ipm15b(u_dc: f64) -> erl_drive::sim::scenario::Scenario {
     // The firmware's conversion implies the same sensor (a sign or scale
     // error in the profile fails here).
     let fw = simulated_board(&STEVAL_IPM15B).current_sensor;
-    for s in &sc.current_sensors {
+    for s in &sc.case.current_sensors {
         assert!((s.gain - fw.gain).abs() < 1e-6, "{} vs {}", s.gain, fw.gain);
         assert!((s.bias - fw.bias).abs() < 1e-4, "{} vs {}", s.bias, fw.bias);
     }
-    sc.drive = STEVAL_IPM15B.drive_settings();
+    sc.case.drive = STEVAL_IPM15B.drive_settings();
     STEVAL_IPM15B
-        .check_motor(&sc.drive, 100.0)
+        .check_motor(&sc.case.drive, 100.0)
         .expect("the IPM15B drives the paper's motor");
     assert_eq!(
-        sc.drive.encoder_counts_per_rev,
-        4 * sc.encoder.lines,
+        sc.case.drive.encoder_counts_per_rev,
+        4 * sc.case.encoder.lines,
         "the scenario's encoder is the board's"
     );
     sc
@@ -59,7 +59,7 @@ fn the_firmwares_drive_runs_the_speed_steps_on_the_ipm15b_at_390_v() {
     // rated flux and 10 N·m needs more than the limited voltage: the drive
     // stays safe and tracks 50 rad/s, but sags at 100 rad/s.
     let sc = on_the_ipm15b(390.0);
-    assert!((sc.drive.svm.duty_max - 0.955).abs() < 1e-6);
+    assert!((sc.case.drive.svm.duty_max - 0.955).abs() < 1e-6);
     let (_, m) = run(&sc);
     assert!(m.fault.is_none(), "{:?}", m.fault);
     assert!(m.steps[0].steady_state_error_max > 1.0, "{:?}", m.steps[0]);
@@ -68,7 +68,7 @@ fn the_firmwares_drive_runs_the_speed_steps_on_the_ipm15b_at_390_v() {
     // sector (erl_core::sensing) lifts the limit to the full duty: then the
     // speed steps meet the shared bounds at 390 V.
     let mut full = sc;
-    full.drive.svm.duty_max = 1.0;
+    full.case.drive.svm.duty_max = 1.0;
     let (_, m) = run(&full);
     common::assert_speed_steps_bounds(&m);
 }
@@ -110,6 +110,6 @@ fn the_ihm023v3_refuses_the_paper_motor_naming_the_currents() {
 #[test]
 fn the_speed_steps_controller_is_the_shipped_digital_drive() {
     let sc = load("speed-steps", &[]);
-    let digital = erl_drive::core::DriveSettings::digital(sc.drive.t_s);
-    assert_eq!(sc.drive, digital);
+    let digital = erl_drive::core::DriveSettings::digital(sc.case.drive.t_s);
+    assert_eq!(sc.case.drive, digital);
 }

@@ -55,31 +55,103 @@ pub struct HostBoard {
     pub now: Instant,
     /// The random source of the sensor noise.
     pub rng: Rng,
-    /// The hardware break input, set from outside (a latched trip).
-    pub hardware_fault: bool,
-    /// The inverter's overcurrent comparator (A): the break input is active
-    /// while a phase current exceeds it at a sampling instant (`None`: no
-    /// comparator modelled).
-    pub hw_trip_level: Option<f64>,
-    /// A leg whose gate signal is stuck at a duty (0 or 1) while the
-    /// outputs are enabled (a failed gate driver); `None` normally.
-    pub stuck_leg: Option<(usize, f64)>,
 }
 
-/// Counts per revolution in the exact setting.
-pub const EXACT_COUNTS_PER_REV: f64 = (1u64 << 24) as f64;
+/// A board the closed loop can run: the hardware traits, the simulated
+/// board underneath, and the plant's advance over one period.
+pub trait SimBoard: InverterBoard {
+    /// The simulated board underneath (the plant, the time, the outputs).
+    fn host(&self) -> &HostBoard;
 
-impl HostBoard {
+    /// The same, mutable.
+    fn host_mut(&mut self) -> &mut HostBoard;
+
+    /// Runs the plant over one period of `t_s` seconds; `gate` may change
+    /// the duties that reach the legs in this period (`None`: switches off).
+    fn advance_with<F: FnOnce(&mut Option<[f64; 3]>)>(&mut self, t_s: f64, gate: F);
+
+    /// Runs the plant over one period with the duties as written.
+    fn advance(&mut self, t_s: f64) {
+        self.advance_with(t_s, |_| {});
+    }
+}
+
+/// Counts per revolution of the exact position in the ideal setting (2²⁴).
+pub const EXACT_COUNTS_PER_REV: u32 = 1 << 24;
+
+/// How the drive samples the plant: the one switch between the paper's
+/// continuous setting and a real digital drive. The board implements it
+/// ([`Sampling::sensing`], [`Sampling::delayed`]), and the drive settings
+/// it implies are set here ([`Sampling::configure`]), so the two cannot
+/// disagree.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sampling {
+    /// The paper's continuous setting emulated: the controller at the plant
+    /// step, no delay, exact currents, speed and position.
+    Ideal,
+    /// A real digital drive: control at the PWM rate, sampled currents
+    /// through the ADC model, encoder counts, one-period delay.
+    Digital,
+}
+
+impl Sampling {
+    /// The drive settings this mode fixes, as (key, what it is set to):
+    /// a scenario may not set them itself.
+    pub const IDEAL_OVERRIDES: [(&'static str, &'static str); 2] = [
+        ("encoder_counts_per_rev", "2^24, the exact position"),
+        ("speed_source", "the exact speed"),
+    ];
+
+    /// How the board measures in this mode.
+    pub const fn sensing(self) -> Sensing {
+        match self {
+            Self::Ideal => Sensing::Exact,
+            Self::Digital => Sensing::Sampled,
+        }
+    }
+
+    /// Whether the duties apply one period after they are written.
+    pub const fn delayed(self) -> bool {
+        matches!(self, Self::Digital)
+    }
+
+    /// Sets what this mode implies in the drive's settings: the computation
+    /// delay, and in the ideal setting the exact speed and the 2²⁴-count
+    /// position the board delivers.
+    pub fn configure(self, d: &mut erl_core::DriveSettings) {
+        match self {
+            Self::Ideal => {
+                d.delay = erl_core::ComputationDelay::None;
+                d.speed_source = erl_core::SpeedSource::Sensor;
+                d.encoder_counts_per_rev = EXACT_COUNTS_PER_REV;
+            }
+            Self::Digital => {
+                d.delay = erl_core::ComputationDelay::OnePeriod;
+                d.speed_source = erl_core::SpeedSource::Observer;
+            }
+        }
+    }
+}
+
+impl SimBoard for HostBoard {
+    fn host(&self) -> &HostBoard {
+        self
+    }
+
+    fn host_mut(&mut self) -> &mut HostBoard {
+        self
+    }
+
     /// Runs the plant over one period of `t_s` seconds with the duties that
     /// apply now, then moves the pending duties in (digital) — or applies the
     /// latest duties at once (ideal).
-    pub fn advance(&mut self, t_s: f64) {
+    #[inline]
+    fn advance_with<F: FnOnce(&mut Option<[f64; 3]>)>(&mut self, t_s: f64, gate: F) {
         if !self.delayed {
             self.active = if self.enabled { self.pending } else { None };
         }
-        if let (Some((k, d)), Some(active)) = (self.stuck_leg, self.active.as_mut()) {
-            active[k.min(2)] = d;
-        }
+        gate(&mut self.active);
         self.inverter.run_period(&mut self.plant, self.active, t_s);
         if self.delayed {
             self.active = if self.enabled { self.pending } else { None };
@@ -123,7 +195,7 @@ impl PositionEncoder for HostBoard {
         let th = self.plant.position();
         Some(match self.sensing {
             Sensing::Exact => {
-                let c = libm::floor(th / core::f64::consts::TAU * EXACT_COUNTS_PER_REV);
+                let c = libm::floor(th / core::f64::consts::TAU * EXACT_COUNTS_PER_REV as f64);
                 c as i64 as u32
             }
             Sensing::Sampled => self.encoder.count(th),
@@ -152,15 +224,11 @@ impl ThreePhasePwm for HostBoard {
     }
 }
 
+/// No overcurrent comparator is modelled on the plain board
+/// ([`crate::faulty::FaultyBoard`] adds one).
 impl FaultInput for HostBoard {
     fn is_tripped(&mut self) -> bool {
-        let comparator = self.hw_trip_level.is_some_and(|level| {
-            self.plant
-                .phase_currents()
-                .iter()
-                .any(|i| i.is_nan() || i.abs() > level)
-        });
-        self.hardware_fault || comparator
+        false
     }
 }
 

@@ -115,8 +115,8 @@ impl SimulatedBoard {
     /// scenario unchanged) if the scenario's motor and drive do not fit the
     /// board at the scenario's top speed `omega_m` (rad/s).
     pub fn apply(&self, sc: &mut Scenario, omega_m: f32) -> Result<(), BoardMismatch> {
-        self.profile.check_motor(&sc.drive, omega_m)?;
-        for s in &mut sc.current_sensors {
+        self.profile.check_motor(&sc.case.drive, omega_m)?;
+        for s in &mut sc.case.current_sensors {
             *s = CurrentSensorParams {
                 gain_error: s.gain_error,
                 offset: s.offset,
@@ -124,15 +124,15 @@ impl SimulatedBoard {
                 ..self.current_sensor
             };
         }
-        sc.bus_sensor = BusSensorParams {
-            noise_rms: sc.bus_sensor.noise_rms,
+        sc.case.bus_sensor = BusSensorParams {
+            noise_rms: sc.case.bus_sensor.noise_rms,
             ..self.bus_sensor
         };
-        sc.inverter.dead_time = self.dead_time;
+        sc.case.inverter.dead_time = self.dead_time;
         let b = self.profile.drive_settings();
-        sc.drive.limits = b.limits;
-        sc.drive.svm = b.svm;
-        sc.drive.encoder_counts_per_rev = b.encoder_counts_per_rev;
+        sc.case.drive.limits = b.limits;
+        sc.case.drive.svm = b.svm;
+        sc.case.drive.encoder_counts_per_rev = b.encoder_counts_per_rev;
         Ok(())
     }
 }
@@ -257,18 +257,18 @@ mod tests {
     #[test]
     fn applying_a_board_to_speed_steps() {
         let mut sc = Scenario::load("speed-steps", &[]).unwrap();
-        let before = sc.current_sensors;
+        let before = sc.case.current_sensors;
         // The IHM023V3 refuses the paper's motor and leaves the scenario.
         let e = simulated_board(&STEVAL_IHM023V3)
             .apply(&mut sc, 100.0)
             .unwrap_err();
         assert!(e.to_string().contains("6.19 A"), "{e}");
-        assert_eq!(sc.current_sensors, before);
+        assert_eq!(sc.case.current_sensors, before);
         simulated_board(&STEVAL_IPM15B)
             .apply(&mut sc, 100.0)
             .expect("the IPM15B drives it");
-        assert!(sc.current_sensors[0].gain < 0.0);
-        assert_eq!(sc.drive.limits.i_phase_max, 12.0);
-        assert_eq!(sc.drive.limits.u_dc_max, 400.0);
+        assert!(sc.case.current_sensors[0].gain < 0.0);
+        assert_eq!(sc.case.drive.limits.i_phase_max, 12.0);
+        assert_eq!(sc.case.drive.limits.u_dc_max, 400.0);
     }
 }
