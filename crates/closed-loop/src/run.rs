@@ -12,17 +12,18 @@ use erl_core::{
 use im_plant::Rng;
 use im_plant::plant::{LoadTorque, Mechanics, Plant};
 
-use crate::board::{HostBoard, Sensing};
-use crate::case::{Case, CaseError, Cursor, Start};
+use crate::board::{HostBoard, SimBoard};
+use crate::case::{Case, CaseError, Cursor, Event, Start, Step};
 use crate::row::{Row, record};
 
-/// What a run does between the plant and the drive (fault injection, like
-/// smoltcp's `FaultInjector` between a device and the stack).
-pub trait Hook {
+/// What a run does between the plant and the drive: the fault harness's
+/// plant faults, reading faults and command sequence (the power stage's
+/// faults are on the board, [`crate::faulty::FaultyBoard`]).
+pub trait Hook<B = HostBoard> {
     /// Called before period `k` (time `t`): may change the board and the
     /// plant (a disconnected phase, a bus sag, a jammed shaft) or the drive
     /// (a reset).
-    fn before_step(&mut self, _k: usize, _t: f64, _board: &mut HostBoard, _drive: &mut Drive) {}
+    fn before_step(&mut self, _k: usize, _t: f64, _board: &mut B, _drive: &mut Drive) {}
 
     /// True to skip the drive's step in period `k`: the interrupt did not
     /// run (a missed deadline, a hung processor). The PWM keeps its last
@@ -31,16 +32,12 @@ pub trait Hook {
         false
     }
 
-    /// The measurements as the drive will see them in period `k`, after the
-    /// board read them: a stuck, offset or broken sensor, a stale sample.
-    fn measure(&mut self, _k: usize, _t: f64, _m: &mut Measurements) {}
-
     /// The step's outcome in period `k`.
     fn after_step(&mut self, _k: usize, _t: f64, _outcome: &Result<PwmCommand, Fault>) {}
 }
 
 /// No hook.
-impl Hook for () {}
+impl<B> Hook<B> for () {}
 
 /// Measures each `Drive::step` (the PIL image counts instructions).
 pub trait Meter {
@@ -81,16 +78,26 @@ pub struct Outcome {
 }
 
 /// The plant of a case in its initial state.
-pub fn initial_plant(case: &Case) -> Result<Plant, CaseError> {
-    let mut plant = Plant::new(case.plant).map_err(|_| CaseError::Plant)?;
+pub fn initial_plant<S, E>(case: &Case<S, E>) -> Result<Plant, CaseError> {
+    let mut plant = Plant::new(case.plant).map_err(CaseError::plant)?;
     if let Start::Magnetized { psi_r0 } = case.start {
         plant.set_fluxes(plant.machine().magnetized(psi_r0));
     }
     Ok(plant)
 }
 
+/// Applies a parameter event to the plant, as the run does at its instant
+/// (host-sim validates a scenario's events with the same function).
+pub fn apply_event(plant: &mut Plant, ev: &Event) -> Result<(), im_plant::PlantParamError> {
+    plant.set_machine(ev.machine)?;
+    if let (Some(m), Mechanics::Free(_)) = (ev.mechanics, plant.params().mechanics) {
+        plant.set_mechanics(Mechanics::Free(m))?;
+    }
+    Ok(())
+}
+
 /// The board of a case around `plant`.
-pub fn board(case: &Case, plant: Plant) -> Result<HostBoard, CaseError> {
+pub fn board<S, E>(case: &Case<S, E>, plant: Plant) -> Result<HostBoard, CaseError> {
     // A magnetized start is switching already: the steady voltage R_s·i_sd
     // on α.
     let active = match case.start {
@@ -104,24 +111,17 @@ pub fn board(case: &Case, plant: Plant) -> Result<HostBoard, CaseError> {
     };
     Ok(HostBoard {
         plant,
-        inverter: case.inverter.try_build().map_err(|_| CaseError::Plant)?,
+        inverter: case.inverter.try_build().map_err(CaseError::plant)?,
         current_sensors: case.current_sensors,
         bus_sensor: case.bus_sensor,
         encoder: case.encoder,
-        sensing: if case.digital {
-            Sensing::Sampled
-        } else {
-            Sensing::Exact
-        },
+        sensing: case.sampling.sensing(),
         active,
         pending: active,
         enabled: active.is_some(),
-        delayed: case.digital,
+        delayed: case.sampling.delayed(),
         now: Instant::ZERO,
         rng: Rng::new(case.seed),
-        hardware_fault: false,
-        hw_trip_level: None,
-        stuck_leg: None,
     })
 }
 
@@ -136,52 +136,63 @@ pub fn step(drive: &mut Drive, m: &Measurements) -> Result<PwmCommand, Fault> {
 
 /// Runs `case`: `hook` before each step, `meter` around each `Drive::step`,
 /// every period's row to `sink`.
-pub fn run(
-    case: &Case,
+pub fn run<S: AsRef<[Step]>, E: AsRef<[Event]>>(
+    case: &Case<S, E>,
     hook: &mut impl Hook,
     meter: &mut impl Meter,
     sink: &mut impl Sink,
 ) -> Result<Outcome, CaseError> {
+    run_on(case, |b| b, hook, meter, sink)
+}
+
+/// [`run`] on the board `wrap` makes of the case's [`HostBoard`] (a
+/// [`crate::faulty::FaultyBoard`] around it, say).
+pub fn run_on<S: AsRef<[Step]>, E: AsRef<[Event]>, B: SimBoard>(
+    case: &Case<S, E>,
+    wrap: impl FnOnce(HostBoard) -> B,
+    hook: &mut impl Hook<B>,
+    meter: &mut impl Meter,
+    sink: &mut impl Sink,
+) -> Result<Outcome, CaseError> {
     let t_s = case.t_s;
-    let cfg = case.drive.try_build().map_err(|_| CaseError::Drive)?;
+    let cfg = case.drive.try_build().map_err(CaseError::Drive)?;
     let mut drive = Drive::new(cfg);
-    let mut b = board(case, initial_plant(case)?)?;
+    let mut b = wrap(board(case, initial_plant(case)?)?);
     match case.start {
         Start::Magnetized { .. } => drive.start_magnetized(case.mode),
         Start::Rest => drive.command(Command::Run(case.mode)),
     }
     .map_err(|_| CaseError::Start)?;
-    let mut reference = Cursor::new(&case.reference);
-    let mut load = Cursor::new(&case.load);
+    let mut reference = Cursor::new(case.reference.as_ref());
+    let mut load = Cursor::new(case.load.as_ref());
+    let events = case.events.as_ref();
     let mut next_event = 0;
     let mut fault = None;
     let mut t_l_now = f64::NAN;
     let rows = sink.wants_rows();
     for k in 0..case.periods as usize {
         let t = k as f64 * t_s;
-        b.now = Instant::from_nanos(libm::round(t * 1e9) as u64);
-        while let Some(ev) = case.events.get(next_event)
+        let now = Instant::from_nanos(libm::round(t * 1e9) as u64);
+        b.host_mut().now = now;
+        while let Some(ev) = events.get(next_event)
             && ev.at <= t + 1e-12
         {
-            b.plant
-                .set_machine(ev.machine)
-                .map_err(|_| CaseError::Plant)?;
-            if let (Some(m), Mechanics::Free(_)) = (ev.mechanics, b.plant.params().mechanics) {
-                b.plant
-                    .set_mechanics(Mechanics::Free(m))
-                    .map_err(|_| CaseError::Plant)?;
-            }
+            apply_event(&mut b.host_mut().plant, ev).map_err(|error| CaseError::Plant {
+                event: Some(next_event),
+                error,
+            })?;
             next_event += 1;
         }
         let t_l = load.value(t);
         if t_l != t_l_now {
-            b.plant
+            b.host_mut()
+                .plant
                 .set_load(LoadTorque {
                     t0: t_l,
                     k1: case.plant.load.k1,
                     k2: case.plant.load.k2,
                 })
-                .map_err(|_| CaseError::Plant)?;
+                .map_err(CaseError::plant)?;
             t_l_now = t_l;
         }
         let r = reference.value(t) as f32;
@@ -200,16 +211,12 @@ pub fn run(
         };
         hook.before_step(k, t, &mut b, &mut drive);
         if !hook.skip_step(k, t) {
-            // `control_period`, with the hook between the sensors and the
-            // drive and the meter around the step alone. The `black_box`es
+            // `control_period`, with the meter around the step alone. The `black_box`es
             // are compiler barriers (opaque asm): the measurements are
             // complete before the first reading, the step cannot start
             // before it (its input passes through a barrier after it), and
             // its result and stores are complete before the second.
-            let now = b.now;
-            let mut m = read_measurements(&mut b, now);
-            hook.measure(k, t, &mut m);
-            let m = black_box(m);
+            let m = black_box(read_measurements(&mut b, now));
             meter.start();
             let outcome = black_box(step(&mut drive, black_box(&m)));
             meter.stop(drive.mode());
@@ -222,7 +229,7 @@ pub fn run(
             }
         }
         if rows {
-            sink.row(&record(t, &drive, &b));
+            sink.row(&record(t, &drive, b.host()));
         }
         b.advance(t_s);
     }

@@ -27,7 +27,9 @@
 
 use serde::Serialize;
 
-use crate::scenario::{ReferenceKind, Scenario, SwitchingKind};
+use erl_core::Fault;
+
+use crate::scenario::{ReachingSection, ReferenceKind, Scenario, SwitchingKind};
 use crate::sim::{DriveRun, Row};
 
 /// Metrics of one reference step.
@@ -108,9 +110,10 @@ pub struct Metrics {
     /// Scenario name.
     pub scenario: String,
     /// `speed` or `position`.
-    pub kind: String,
-    /// The first fault, if any.
-    pub fault: Option<String>,
+    pub kind: ReferenceKind,
+    /// The first fault, if any (written as its message).
+    #[serde(serialize_with = "fault_text")]
+    pub fault: Option<Fault>,
     /// Per reference step.
     pub steps: Vec<StepMetrics>,
     /// Per load step.
@@ -123,6 +126,13 @@ pub struct Metrics {
     pub worst_steady_state_error: f64,
     /// Largest overshoot over all steps (reference unit).
     pub worst_overshoot: f64,
+}
+
+fn fault_text<S: serde::Serializer>(f: &Option<Fault>, s: S) -> Result<S::Ok, S::Error> {
+    match f {
+        Some(f) => s.collect_str(f),
+        None => s.serialize_none(),
+    }
 }
 
 /// Error of a row against its reference.
@@ -148,27 +158,24 @@ fn band_floor(kind: ReferenceKind) -> f64 {
 }
 
 /// The boundary-layer width of a law, or `None` for sign switching.
-fn layer(r: &crate::scenario::ReachingSection) -> Option<f64> {
+fn layer(r: &ReachingSection) -> Option<f64> {
     (r.switching == SwitchingKind::Sat).then_some(r.epsilon as f64)
 }
 
 /// Computes the metrics of `run` of `sc`.
 pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
-    let f = &sc.file;
+    let meta = &sc.meta;
     let kind = run.kind;
     let rows = &run.rows;
-    let t_end = f.duration;
+    let t_end = meta.duration;
     let index = |t: f64| ((t / run.t_s).round() as usize).min(rows.len());
-    let c = &f.controller;
-    let (outer_layer, cur) = match kind {
-        ReferenceKind::Speed => (layer(&c.speed.reaching), &c.current_speed),
-        ReferenceKind::Position => (layer(&c.position.reaching), &c.current_position),
-    };
-    let (d_layer, q_layer) = (layer(&cur.reaching_d), layer(&cur.reaching_q));
+    let laws = &meta.laws;
+    let outer_layer = layer(&laws.outer);
+    let (d_layer, q_layer) = (layer(&laws.d), layer(&laws.q));
 
     // Reference steps. The plant starts at standstill at θ = 0: a first
     // value other than 0 is a step from there.
-    let mut ref_steps = f.reference.steps.clone();
+    let mut ref_steps = meta.reference_steps.clone();
     if ref_steps.first().is_some_and(|s| s[1] != 0.0) {
         ref_steps.insert(0, [0.0, 0.0]);
     }
@@ -185,9 +192,8 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
         // of the response).
         let t_next = ref_steps.get(w + 1).map_or(t_end, |s| s[0]);
         let band = (0.02 * (to - from).abs()).max(band_floor(kind));
-        let t1 = f
-            .load
-            .steps
+        let t1 = meta
+            .load_steps
             .iter()
             .map(|s| s[0])
             .filter(|&t| t > t0 && t < t_next && settled_at(rows, index(t), band, kind))
@@ -240,7 +246,7 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
 
     // Load steps.
     let mut load_steps = Vec::new();
-    let ls = &f.load.steps;
+    let ls = &meta.load_steps;
     for w in 1..ls.len() {
         let [t0, tl] = ls[w];
         let dt = tl - ls[w - 1][1];
@@ -271,7 +277,7 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
 
     // Flux, after the first 50 ms (a magnetizing start has no flux yet:
     // from the first closed-loop row).
-    let psi_ref = c.motor.psi_r_ref as f64;
+    let psi_ref = sc.case.drive.motor.psi_r_ref as f64;
     let start = rows
         .iter()
         .position(|r| r.mode == 3 || r.mode == 4)
@@ -330,12 +336,9 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
         .fold(0.0, f64::max);
     let worst_overshoot = steps.iter().map(|s| s.overshoot).fold(0.0, f64::max);
     Metrics {
-        scenario: f.name.clone(),
-        kind: match kind {
-            ReferenceKind::Speed => "speed".into(),
-            ReferenceKind::Position => "position".into(),
-        },
-        fault: run.fault.map(|x| x.to_string()),
+        scenario: meta.name.clone(),
+        kind,
+        fault: run.fault,
         steps,
         load_steps,
         flux,
@@ -368,9 +371,11 @@ pub fn ripple_rms(x: &[f64], window: usize) -> f64 {
         return 0.0;
     }
     let mut prefix = Vec::with_capacity(x.len() + 1);
-    prefix.push(0.0);
+    let mut acc = 0.0;
+    prefix.push(acc);
     for v in x {
-        prefix.push(prefix.last().unwrap() + v);
+        acc += v;
+        prefix.push(acc);
     }
     let half = window / 2;
     let mut sum = 0.0;
@@ -388,7 +393,10 @@ pub fn ripple_rms(x: &[f64], window: usize) -> f64 {
 /// A table for the terminal.
 pub fn table(m: &Metrics) -> String {
     use std::fmt::Write;
-    let unit = if m.kind == "speed" { "rad/s" } else { "rad" };
+    let unit = match m.kind {
+        ReferenceKind::Speed => "rad/s",
+        ReferenceKind::Position => "rad",
+    };
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -453,4 +461,196 @@ pub fn table(m: &Metrics) -> String {
         c.tv_u_sq, c.tv_i_sq_ref, c.torque_ripple_rms
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    //! The definitions on synthetic traces whose answers are known in
+    //! closed form. The rows are sampled at T_s = 200 µs; a time found by
+    //! the first sample past a threshold is exact to within one period.
+
+    use super::*;
+
+    const T_S: f64 = 2e-4;
+
+    fn scenario(duration: f64, reference: &str, load: &str) -> Scenario {
+        let set = |k: &str, v: &str| (k.to_string(), v.to_string());
+        Scenario::load(
+            "speed-steps",
+            &[
+                set("duration", &duration.to_string()),
+                set("reference.steps", reference),
+                set("load.steps", load),
+            ],
+        )
+        .unwrap()
+    }
+
+    /// `duration / T_S` rows of the speed `speed(t)` against the reference
+    /// `reference(t)`, with S_Ω = Ω* − Ω.
+    fn run(duration: f64, reference: impl Fn(f64) -> f64, speed: impl Fn(f64) -> f64) -> DriveRun {
+        let n = (duration / T_S).round() as usize;
+        let rows = (0..n)
+            .map(|k| {
+                let t = k as f64 * T_S;
+                Row {
+                    t,
+                    speed_ref: reference(t),
+                    speed: speed(t),
+                    s_speed: reference(t) - speed(t),
+                    mode: 3,
+                    ..Row::default()
+                }
+            })
+            .collect();
+        DriveRun {
+            rows,
+            fault: None,
+            t_s: T_S,
+            kind: ReferenceKind::Speed,
+        }
+    }
+
+    fn step_at(t0: f64, v: f64) -> impl Fn(f64) -> f64 {
+        move |t| if t >= t0 - 1e-12 { v } else { 0.0 }
+    }
+
+    #[test]
+    fn a_first_order_step_rises_in_tau_ln9_and_settles_in_tau_ln50() {
+        let (t0, tau) = (0.1, 0.02);
+        let sc = scenario(1.0, "[[0.0, 0.0], [0.1, 100.0]]", "[[0.0, 0.0]]");
+        let r = run(1.0, step_at(t0, 100.0), |t| {
+            if t < t0 {
+                0.0
+            } else {
+                100.0 * (1.0 - (-(t - t0) / tau).exp())
+            }
+        });
+        let m = compute(&sc, &r);
+        let s = &m.steps[0];
+        assert_eq!((s.t, s.from, s.to), (0.1, 0.0, 100.0));
+        let rise = s.rise_time.unwrap();
+        assert!((rise - tau * 9f64.ln()).abs() <= T_S, "{rise}");
+        // Band: 2 % of the step (2 rad/s) → 100 e^(−x/τ) = 2.
+        let settle = s.settling_time.unwrap();
+        assert!(
+            settle >= tau * 50f64.ln() && settle <= tau * 50f64.ln() + T_S,
+            "{settle}"
+        );
+        assert_eq!(s.overshoot, 0.0);
+        assert!(s.steady_state_error < 1e-12, "{}", s.steady_state_error);
+        // speed-steps' speed law has the boundary layer ε = 1 rad/s:
+        // |S| = 100 e^(−x/τ) = 1.
+        let reach = s.reaching_outer.unwrap();
+        assert!(
+            reach >= tau * 100f64.ln() && reach <= tau * 100f64.ln() + T_S,
+            "{reach}"
+        );
+        assert_eq!(m.kind, ReferenceKind::Speed);
+        assert_eq!(m.worst_overshoot, 0.0);
+    }
+
+    #[test]
+    fn a_second_order_response_overshoots_by_exp_of_minus_pi_zeta_over_sqrt() {
+        let (t0, zeta, w) = (0.05, 0.5f64, 50.0f64);
+        let wd = w * (1.0 - zeta * zeta).sqrt();
+        let phi = zeta.acos();
+        let sc = scenario(1.0, "[[0.0, 0.0], [0.05, 100.0]]", "[[0.0, 0.0]]");
+        let r = run(1.0, step_at(t0, 100.0), |t| {
+            let x = t - t0;
+            if x < 0.0 {
+                0.0
+            } else {
+                100.0
+                    * (1.0
+                        - (-zeta * w * x).exp() / (1.0 - zeta * zeta).sqrt() * (wd * x + phi).sin())
+            }
+        });
+        let m = compute(&sc, &r);
+        let expected = 100.0 * (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+        let s = &m.steps[0];
+        // 16.3 %; the sampled peak is within (w_d T_s)²/2 of the true one.
+        assert!((expected - 16.303).abs() < 1e-3, "{expected}");
+        assert!(
+            s.overshoot <= expected && s.overshoot > expected - 0.01,
+            "{}",
+            s.overshoot
+        );
+        assert!((s.overshoot_pct - s.overshoot).abs() < 1e-12);
+        assert_eq!(m.worst_overshoot, s.overshoot);
+    }
+
+    #[test]
+    fn a_square_wave_has_the_total_variation_of_its_edges() {
+        let sc = scenario(1.0, "[[0.0, 0.0]]", "[[0.0, 0.0]]");
+        let mut r = run(1.0, |_| 0.0, |_| 0.0);
+        // ±5 V, 50 samples per period: 199 edges of 10 V in 1 s.
+        for (k, row) in r.rows.iter_mut().enumerate() {
+            row.u_sq = if (k / 25) % 2 == 0 { 5.0 } else { -5.0 };
+            row.i_sq_ref = 2.0;
+        }
+        let m = compute(&sc, &r);
+        assert!(
+            (m.chattering.tv_u_sq - 1990.0).abs() < 1e-9,
+            "{}",
+            m.chattering.tv_u_sq
+        );
+        assert_eq!(m.chattering.tv_i_sq_ref, 0.0);
+        assert!(m.steps.is_empty());
+    }
+
+    #[test]
+    fn a_load_dip_is_its_peak_and_recovers_when_it_is_back_in_the_band() {
+        // e(x) = −D (x/τ) e^(1 − x/τ): the peak D at x = τ.
+        let (t_load, d, tau) = (0.5, 3.0, 0.01);
+        let dip = move |x: f64| d * (x / tau) * (1.0 - x / tau).exp();
+        let sc = scenario(
+            1.0,
+            "[[0.0, 0.0], [0.05, 100.0]]",
+            "[[0.0, 0.0], [0.5, 10.0]]",
+        );
+        let r = run(1.0, step_at(0.05, 100.0), move |t| {
+            if t < 0.05 {
+                0.0
+            } else if t < t_load {
+                100.0
+            } else {
+                100.0 - dip(t - t_load)
+            }
+        });
+        let m = compute(&sc, &r);
+        assert_eq!(m.load_steps.len(), 1);
+        let l = &m.load_steps[0];
+        assert_eq!((l.t, l.torque_step), (0.5, 10.0));
+        assert!(l.dip <= d && l.dip > d * (1.0 - 1e-3), "{}", l.dip);
+        // Back within the 0.2 rad/s band: the root of dip(x) = 0.2 past τ.
+        let (mut lo, mut hi) = (tau, 20.0 * tau);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if dip(mid) > 0.2 { lo = mid } else { hi = mid }
+        }
+        let rec = l.recovery_time.unwrap();
+        assert!(rec >= lo - 1e-9 && rec <= lo + T_S, "{rec} vs {lo}");
+        // The reference step's segment ended at the settled load step.
+        assert_eq!(m.steps[0].rise_time, Some(0.0));
+        assert_eq!(m.steps[0].settling_time, Some(0.0));
+    }
+
+    #[test]
+    fn a_load_step_during_a_transient_has_no_dip_of_its_own() {
+        let sc = scenario(
+            1.0,
+            "[[0.0, 0.0], [0.05, 100.0]]",
+            "[[0.0, 0.0], [0.06, 10.0]]",
+        );
+        let r = run(1.0, step_at(0.05, 100.0), |t| {
+            if t < 0.05 {
+                0.0
+            } else {
+                100.0 * (1.0 - (-(t - 0.05) / 0.02).exp())
+            }
+        });
+        let m = compute(&sc, &r);
+        assert!(m.load_steps.is_empty());
+    }
 }

@@ -1,4 +1,6 @@
-//! `cargo xtask pil`: the processor-in-the-loop run.
+//! Project tasks. `cargo xtask docs` is in `docs.rs`, `cargo xtask
+//! pil-profile` in `profile.rs`; `cargo xtask pil`, the processor-in-the-loop
+//! run, is here:
 //!
 //! 1. Builds `crates/pil-image` for the Cortex-M4F: the PIL image and the
 //!    `panic-never` step, whose link fails if any panic is reachable from the
@@ -24,10 +26,11 @@ use std::time::{Duration, Instant};
 use erl_core::Mode;
 use serde::{Deserialize, Serialize};
 
+mod docs;
 mod profile;
 
 /// The scenarios the PIL runs, and the drive mode whose steps count.
-const RUNS: [(&str, Mode); 2] = [
+pub(crate) const RUNS: [(&str, Mode); 2] = [
     ("speed-steps", Mode::Speed),
     ("position-square", Mode::Position),
 ];
@@ -36,26 +39,26 @@ const RUNS: [(&str, Mode); 2] = [
 const QEMU_TIMEOUT: Duration = Duration::from_secs(900);
 
 /// A change may cost at most this much more than the committed budget.
-const BUDGET_SLACK: f64 = 1.10;
+pub(crate) const BUDGET_SLACK: f64 = 1.10;
 
 /// `crates/pil-image/budget.toml`.
 #[derive(Debug, Serialize, Deserialize)]
-struct Budget {
+pub(crate) struct Budget {
     /// Instructions of the longest `Drive::step` in speed control.
-    speed_max: u32,
+    pub(crate) speed_max: u32,
     /// Instructions of the longest `Drive::step` in position control.
-    position_max: u32,
+    pub(crate) position_max: u32,
 }
 
 /// Median and maximum.
 #[derive(Clone, Copy, Debug)]
-struct Stats {
-    median: u32,
-    max: u32,
-    n: usize,
+pub(crate) struct Stats {
+    pub(crate) median: u32,
+    pub(crate) max: u32,
+    pub(crate) n: usize,
 }
 
-fn stats(mut v: Vec<u32>) -> Option<Stats> {
+pub(crate) fn stats(mut v: Vec<u32>) -> Option<Stats> {
     if v.is_empty() {
         return None;
     }
@@ -138,7 +141,7 @@ fn qemu(elf: &Path, dir: &Path) -> Result<String, String> {
 }
 
 /// Reads `cost.bin`: the instructions of the steps that ended in `mode`.
-fn costs(path: &Path, mode: Mode) -> Result<Vec<u32>, String> {
+pub(crate) fn costs(path: &Path, mode: Mode) -> Result<Vec<u32>, String> {
     let bytes = fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     if bytes.len() % 8 != 0 {
         return Err(format!("{}: not whole records", path.display()));
@@ -175,11 +178,9 @@ fn pil(update_budget: bool) -> Result<(), String> {
     let mut results = Vec::new();
     for (name, mode) in RUNS {
         let sc = host_sim::scenario::Scenario::load(name, &[]).map_err(|e| e.to_string())?;
-        let case = host_sim::sim::case(&sc);
+        let case = sc.case.to_fixed().map_err(|e| format!("{name}: {e}"))?;
         let mut buf = vec![0u8; closed_loop::case::MAX_ENCODED];
-        let bytes = case
-            .encode(&mut buf)
-            .map_err(|e| format!("{name}: {e:?}"))?;
+        let bytes = case.encode(&mut buf).map_err(|e| format!("{name}: {e}"))?;
         let dir = out_root.join(name);
         fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
         fs::write(dir.join("case.bin"), &*bytes).map_err(|e| e.to_string())?;
@@ -258,7 +259,8 @@ fn pil(update_budget: bool) -> Result<(), String> {
     Ok(())
 }
 
-const USAGE: &str = "usage: cargo xtask pil [--update-budget] | cargo xtask pil-profile [PERIODS]";
+const USAGE: &str = "usage: cargo xtask pil [--update-budget] | cargo xtask pil-profile [PERIODS] \
+                     | cargo xtask docs [--check | --bench]";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -276,6 +278,7 @@ fn main() -> ExitCode {
                 .and_then(profile::run),
             other => Err(format!("pil-profile: unknown arguments {other:?}; {USAGE}")),
         },
+        Some("docs") => docs::run(&args[1..]),
         _ => Err(USAGE.into()),
     };
     match result {

@@ -30,8 +30,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError};
 use std::time::{Duration, Instant as WallClock};
 
-use closed_loop::board::HostBoard;
-use closed_loop::case::{Case, Start, Step};
+use closed_loop::board::{HostBoard, SimBoard};
+use closed_loop::case::{Start, Step};
+use closed_loop::faulty::FaultyBoard;
 use erl_core::hal::{apply, read_measurements};
 use erl_core::{Drive, Instant};
 use firmware_stm32::console::{Console, LoopLoad};
@@ -40,7 +41,7 @@ use firmware_stm32::protocol::{self, MAX_LINE, OutLine};
 use firmware_stm32::stream::MAX_FRAME;
 use im_plant::plant::LoadTorque;
 
-use crate::scenario::Scenario;
+use crate::scenario::{HostCase, Scenario};
 
 /// Periods the `v trip` request holds the break input active.
 pub const TRIP_PERIODS: u32 = 10;
@@ -50,8 +51,8 @@ pub const TRIP_PERIODS: u32 = 10;
 /// unmagnetized and idle, whatever the scenario's start; the scenario's
 /// reference is not used (the client sends references); its load profile
 /// applies in board time; its parameter events are not applied.
-pub fn case_of(sc: &Scenario) -> Case {
-    let mut case = crate::sim::case(sc);
+pub fn case_of(sc: &Scenario) -> HostCase {
+    let mut case = sc.case.clone();
     case.start = Start::Rest;
     case
 }
@@ -71,7 +72,7 @@ impl std::error::Error for BoardError {}
 /// The board without I/O.
 pub struct Core {
     drive: Drive,
-    board: HostBoard,
+    board: FaultyBoard<HostBoard>,
     console: Console,
     t_s: f64,
     t_s_ns: u64,
@@ -91,23 +92,32 @@ pub struct Core {
 
 impl Core {
     /// A board for `case` (at rest, idle).
-    pub fn new(case: &Case) -> Result<Self, BoardError> {
+    pub fn new(case: &HostCase) -> Result<Self, BoardError> {
         let bad = |what: &str| BoardError(format!("the scenario's {what} does not build"));
         let cfg = case.drive.try_build().map_err(|_| bad("controller"))?;
         let plant = closed_loop::run::initial_plant(case).map_err(|_| bad("plant"))?;
         let board = closed_loop::run::board(case, plant).map_err(|_| bad("inverter"))?;
         let pwm_hz = (1.0 / case.t_s).round() as u32;
-        // The info reply names this board; the rest of the profile is the
-        // firmware's default (the console reads only the name and PWM rate).
+        // The simulated board: the info reply names it, and its limits are
+        // the scenario's (the console checks a motor against the profile's
+        // current and bus limits before it runs it); the rest is the
+        // firmware's default profile, which the console does not read.
+        let l = &case.drive.limits;
         let profile: &'static BoardProfile = Box::leak(Box::new(BoardProfile {
             name: "virtual board (host-sim, im-plant)",
+            id: "virtual",
             pwm_hz,
+            i_phase_max: l.i_phase_max,
+            i_hw_trip: l.i_phase_max * 1.25,
+            i_rated_peak: l.i_phase_max,
+            u_dc_max: l.u_dc_max,
+            u_dc_min: l.u_dc_min,
             ..DEFAULT
         }));
         let budget = (case.t_s * SYSCLK_HZ * 0.9) as u32;
         Ok(Self {
             drive: Drive::new(cfg),
-            board,
+            board: FaultyBoard::new(board, case.seed),
             console: Console::new(profile, case.drive),
             t_s: case.t_s,
             t_s_ns: (case.t_s * 1e9).round() as u64,
@@ -145,7 +155,7 @@ impl Core {
 
     /// The plant's speed (rad/s).
     pub fn plant_speed(&self) -> f64 {
-        self.board.plant.speed()
+        self.board.host().plant.speed()
     }
 
     /// A client went away: a partial line is dropped, nothing else changes.
@@ -224,17 +234,19 @@ impl Core {
     pub fn step(&mut self, out: &mut Vec<u8>) {
         let t = self.k as f64 * self.t_s;
         let now = Instant::from_nanos(self.k * self.t_s_ns);
-        self.board.now = now;
+        self.board.host_mut().now = now;
         let t_l = self.load_value(t);
         if t_l != self.load_now {
-            let _ = self.board.plant.set_load(LoadTorque {
+            let _ = self.board.host_mut().plant.set_load(LoadTorque {
                 t0: t_l,
                 k1: self.load_k1,
                 k2: self.load_k2,
             });
             self.load_now = t_l;
         }
-        self.board.hardware_fault = self.trip_left > 0;
+        // The overcurrent comparator at a level every sample exceeds: the
+        // break input is active for the trip's periods.
+        self.board.comparator = (self.trip_left > 0).then_some(f64::NEG_INFINITY);
         self.trip_left = self.trip_left.saturating_sub(1);
         let wall = WallClock::now();
         let m = read_measurements(&mut self.board, now);
