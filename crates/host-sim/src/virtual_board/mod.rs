@@ -14,8 +14,9 @@
 //! record.
 //!
 //! One request exists only here: `v trip` holds the board's hardware break
-//! input active for [`TRIP_PERIODS`] periods (the inverter's overcurrent
-//! comparator firing), so a test can see a fault latch, be reported and be
+//! input active for [`TRIP_PERIODS`] periods (closed-loop's
+//! [`FaultyBoard`] comparator at a level every sample exceeds: the
+//! inverter's overcurrent comparator firing), so a test can see a fault latch, be reported and be
 //! cleared. The firmware answers `v` with `err unknown-command`.
 //!
 //! [`serve`] runs a core on its own thread at `speed_up` times real time
