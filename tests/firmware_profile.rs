@@ -99,7 +99,7 @@ fn the_ihm023v3_refuses_the_paper_motor_naming_the_currents() {
     let mut sc = sc;
     assert!(
         simulated_board(&STEVAL_IHM023V3)
-            .apply(&mut sc, 100.0)
+            .apply(&mut sc.case, 100.0)
             .is_err()
     );
 }

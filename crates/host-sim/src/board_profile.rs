@@ -13,6 +13,9 @@ use firmware_stm32::profile::{ALL, BoardMismatch, BoardProfile};
 use im_plant::sensors::{Adc, BusSensorParams, CurrentSensorParams};
 use serde_json::{Map, Value, json};
 
+use closed_loop::case::Case;
+
+#[cfg(test)]
 use crate::scenario::Scenario;
 
 /// The sensor-voltage points `boards` converts to °C (mV).
@@ -114,9 +117,9 @@ impl SimulatedBoard {
     /// and the board's limits and duty limit in the drive. Refused (the
     /// scenario unchanged) if the scenario's motor and drive do not fit the
     /// board at the scenario's top speed `omega_m` (rad/s).
-    pub fn apply(&self, sc: &mut Scenario, omega_m: f32) -> Result<(), BoardMismatch> {
-        self.profile.check_motor(&sc.case.drive, omega_m)?;
-        for s in &mut sc.case.current_sensors {
+    pub fn apply<S, E>(&self, case: &mut Case<S, E>, omega_m: f32) -> Result<(), BoardMismatch> {
+        self.profile.check_motor(&case.drive, omega_m)?;
+        for s in &mut case.current_sensors {
             *s = CurrentSensorParams {
                 gain_error: s.gain_error,
                 offset: s.offset,
@@ -124,15 +127,15 @@ impl SimulatedBoard {
                 ..self.current_sensor
             };
         }
-        sc.case.bus_sensor = BusSensorParams {
-            noise_rms: sc.case.bus_sensor.noise_rms,
+        case.bus_sensor = BusSensorParams {
+            noise_rms: case.bus_sensor.noise_rms,
             ..self.bus_sensor
         };
-        sc.case.inverter.dead_time = self.dead_time;
+        case.inverter.dead_time = self.dead_time;
         let b = self.profile.drive_settings();
-        sc.case.drive.limits = b.limits;
-        sc.case.drive.svm = b.svm;
-        sc.case.drive.encoder_counts_per_rev = b.encoder_counts_per_rev;
+        case.drive.limits = b.limits;
+        case.drive.svm = b.svm;
+        case.drive.encoder_counts_per_rev = b.encoder_counts_per_rev;
         Ok(())
     }
 }
@@ -260,12 +263,12 @@ mod tests {
         let before = sc.case.current_sensors;
         // The IHM023V3 refuses the paper's motor and leaves the scenario.
         let e = simulated_board(&STEVAL_IHM023V3)
-            .apply(&mut sc, 100.0)
+            .apply(&mut sc.case, 100.0)
             .unwrap_err();
         assert!(e.to_string().contains("6.19 A"), "{e}");
         assert_eq!(sc.case.current_sensors, before);
         simulated_board(&STEVAL_IPM15B)
-            .apply(&mut sc, 100.0)
+            .apply(&mut sc.case, 100.0)
             .expect("the IPM15B drives it");
         assert!(sc.case.current_sensors[0].gain < 0.0);
         assert_eq!(sc.case.drive.limits.i_phase_max, 12.0);

@@ -38,6 +38,10 @@ enum Cmd {
         /// Override a key: --set controller.speed.k_omega=-300 (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Simulate a named board (`host-sim boards`): the same as
+        /// `--set board=NAME`.
+        #[arg(long, value_name = "NAME")]
+        board: Option<String>,
     },
     /// Run a scenario under several controllers.
     Compare {
@@ -133,8 +137,17 @@ fn real_main() -> Result<(), Failure> {
             }
             Ok(())
         }
-        Cmd::Run { scenario, out, set } => {
-            let sc = Scenario::load(&scenario, &parse_sets(&set)?)?;
+        Cmd::Run {
+            scenario,
+            out,
+            set,
+            board,
+        } => {
+            let mut sets = parse_sets(&set)?;
+            if let Some(b) = board {
+                sets.push(("board".to_string(), b));
+            }
+            let sc = Scenario::load(&scenario, &sets)?;
             let dir = out.unwrap_or_else(|| host_sim::default_out(&sc.meta.name));
             let t0 = Instant::now();
             let done = host_sim::run_scenario(&sc, &dir)?;

@@ -5,7 +5,7 @@
 use closed_loop::case::{Case, Event, Start, Step};
 use erl_core::ControlMode;
 use im_plant::machine::MachineParams;
-use im_plant::plant::{Mechanics, MechanicsParams};
+use im_plant::plant::{DcLink, Mechanics, MechanicsParams};
 
 use super::schema::{Initial, MachinePatch, ReferenceKind, ScenarioFile};
 use super::{ActiveLaws, RunMeta, ScenarioError, validate};
@@ -32,7 +32,7 @@ pub(super) fn resolve(
     let steps =
         |v: &[[f64; 2]]| -> Vec<Step> { v.iter().map(|&[at, value]| Step { at, value }).collect() };
     let t_s = f.sampling.t_s;
-    let case = Case {
+    let mut case = Case {
         t_s,
         periods: (f.duration / t_s).round() as u32,
         drive,
@@ -57,6 +57,9 @@ pub(super) fn resolve(
         load: steps(&f.load.steps),
         events,
     };
+    if let Some(id) = &f.board {
+        apply_board(source, id, f, &mut case)?;
+    }
     let (outer, cur) = match f.reference.kind {
         ReferenceKind::Speed => (c.speed.reaching, c.current_speed),
         ReferenceKind::Position => (c.position.reaching, c.current_position),
@@ -80,6 +83,48 @@ pub(super) fn resolve(
         grid: f.grid,
     };
     Ok((case, meta))
+}
+
+/// The board `id` in the case: its sensors, dead time and limits, after
+/// checking that the scenario's bus is inside the board's range and that the
+/// board can drive the motor at the top speed the speed reference asks (a
+/// position reference is checked for current only: its peak speed depends on
+/// the run).
+fn apply_board(
+    source: &str,
+    id: &str,
+    f: &ScenarioFile,
+    case: &mut HostCase,
+) -> Result<(), ScenarioError> {
+    let p = crate::board_profile::find(id).map_err(|r| super::err(source, "board", r))?;
+    let omega_top = match f.reference.kind {
+        ReferenceKind::Speed => f
+            .reference
+            .steps
+            .iter()
+            .fold(0.0f64, |m, &[_, w]| m.max(w.abs())),
+        ReferenceKind::Position => 0.0,
+    };
+    crate::board_profile::simulated_board(p)
+        .apply(case, omega_top as f32)
+        .map_err(|e| super::err(source, "board", format!("{id}: {e}")))?;
+    let (key, u_dc) = match case.plant.dc_link {
+        DcLink::Stiff(u) => ("plant.dc_link.u_dc", u),
+        DcLink::Capacitor { u_source, .. } => ("plant.dc_link.u_source", u_source),
+    };
+    let (lo, hi) = (p.u_dc_rated[0] as f64, p.u_dc_max as f64);
+    if !(u_dc >= lo && u_dc <= hi) {
+        return Err(super::err(
+            source,
+            key,
+            format!(
+                "{u_dc} V is outside what board {id} allows: {lo}–{hi} V (rated {}–{} V, \
+                 overvoltage trip {} V)",
+                p.u_dc_rated[0], p.u_dc_rated[1], p.u_dc_max
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The events in time order (stable: equal times keep the file's order),

@@ -33,6 +33,12 @@ pub struct ScenarioFile {
     /// Seed of every random number in the run.
     #[serde(default)]
     pub seed: u64,
+    /// A named inverter board (`host-sim boards` lists them): the plant's
+    /// current and bus sensors, the dead time, the drive's limits and duty
+    /// window come from the firmware's profile, through its own conversion
+    /// code; a motor or a bus the board cannot take is refused.
+    #[serde(default)]
+    pub board: Option<String>,
     /// The plant.
     #[serde(default)]
     pub plant: PlantSection,
