@@ -8,6 +8,8 @@
 //! - `faults`: the table that `host-sim faults --out DIR` writes to
 //!   `DIR/faults.md` (host-sim is built with `cargo build -p host-sim
 //!   --release` and run as a subprocess; its exit status must be 0).
+//! - `board-pins`: each board profile's pin map (signal → MCU pin), from
+//!   `firmware_stm32::profile::ALL`.
 //! - `pil-budget`: the committed instruction budget,
 //!   `crates/pil-image/budget.toml`, with the limit `cargo xtask pil` applies.
 //! - `pil-counts`: the instructions per `Drive::step` of the last `cargo
@@ -49,7 +51,13 @@ const END: &str = "<!-- end generated -->";
 const OLD_DESIGN: &str = concat!("DESIGN", ".md");
 
 /// The blocks this command writes.
-const KNOWN: [&str; 4] = ["faults", "pil-budget", "pil-counts", "benchmarks"];
+const KNOWN: [&str; 5] = [
+    "faults",
+    "pil-budget",
+    "pil-counts",
+    "benchmarks",
+    "board-pins",
+];
 
 /// What to do with the generated blocks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -180,6 +188,30 @@ fn faults_block(root: &Path) -> Result<String, String> {
     let path = out.join("faults.md");
     let table = fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(ensure_newline(table))
+}
+
+/// The `board-pins` block: every signal and its MCU pin in each board
+/// profile (`BoardProfile::pins`, the map the firmware configures).
+fn board_pins_block() -> String {
+    use firmware_stm32::profile::ALL;
+    let mut out = String::from("| signal |");
+    for p in ALL {
+        out.push_str(&format!(" `{}` |", p.id));
+    }
+    out.push_str("\n|---|");
+    for _ in ALL {
+        out.push_str("---|");
+    }
+    out.push('\n');
+    let first = ALL[0].pins.signals();
+    for (k, (signal, _)) in first.iter().enumerate() {
+        out.push_str(&format!("| `{signal}` |"));
+        for p in ALL {
+            out.push_str(&format!(" {} |", p.pins.signals()[k].1));
+        }
+        out.push('\n');
+    }
+    out
 }
 
 /// Writes `n` with thousands separators.
@@ -594,6 +626,7 @@ pub(crate) fn run(args: &[String]) -> Result<(), String> {
             let new = match b.name.as_str() {
                 "faults" => Some(faults_block(&root)?),
                 "pil-budget" => Some(pil_budget_block(&root)?),
+                "board-pins" => Some(board_pins_block()),
                 "pil-counts" => {
                     let b = pil_counts_block(&root)?;
                     if b.is_none() {
