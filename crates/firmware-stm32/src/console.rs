@@ -15,7 +15,7 @@ use erl_core::{
     SpeedReference,
 };
 
-use crate::fmt::{fixed, sci};
+use crate::fmt::{Fixed, fixed, sci};
 use crate::params::ParamId;
 use crate::profile::{BoardMismatch, BoardProfile};
 use crate::protocol::{self, ModeArg, OutLine, ProtoError, Request};
@@ -54,8 +54,11 @@ pub struct Console {
     power_ready: bool,
 }
 
-/// `err board …`: what the motor needs and what the board allows.
+/// `err board …`: what the motor needs and what the board allows (numbers
+/// through [`Fixed`], not `core`'s float formatting, which would cost the
+/// image about 14 KiB).
 fn board_err(out: &mut OutLine, e: &BoardMismatch) {
+    let a = |v: f32| Fixed(v, 2);
     let _ = match *e {
         BoardMismatch::Magnetizing {
             i_sd,
@@ -63,7 +66,10 @@ fn board_err(out: &mut OutLine, e: &BoardMismatch) {
             i_hw_trip,
         } => write!(
             out,
-            "err board i_sd={i_sd:.2}A exceeds limit={i_board:.2}A (hw trip {i_hw_trip:.2}A)"
+            "err board i_sd={}A exceeds limit={}A (hw trip {}A)",
+            a(i_sd),
+            a(i_board),
+            a(i_hw_trip)
         ),
         BoardMismatch::Current {
             i_sd,
@@ -74,8 +80,12 @@ fn board_err(out: &mut OutLine, e: &BoardMismatch) {
             ..
         } => write!(
             out,
-            "err board i_peak={i_peak:.2}A (i_sd={i_sd:.2}A i_sq={i_sq:.2}A) exceeds \
-             limit={i_board:.2}A: speed.i_sq_max <= {i_sq_allowed:.2}"
+            "err board i_peak={}A (i_sd={}A i_sq={}A) exceeds limit={}A: speed.i_sq_max <= {}",
+            a(i_peak),
+            a(i_sd),
+            a(i_sq),
+            a(i_board),
+            a(i_sq_allowed)
         ),
         BoardMismatch::Voltage {
             omega_m,
@@ -83,7 +93,10 @@ fn board_err(out: &mut OutLine, e: &BoardMismatch) {
             u_dc_board,
         } => write!(
             out,
-            "err board u_dc={u_dc_needed:.0}V needed at {omega_m:.1}rad/s exceeds limit={u_dc_board:.0}V"
+            "err board u_dc={}V needed at {}rad/s exceeds limit={}V",
+            Fixed(u_dc_needed, 0),
+            Fixed(omega_m, 1),
+            Fixed(u_dc_board, 0)
         ),
     };
 }

@@ -328,6 +328,16 @@ impl fmt::Display for Sci {
     }
 }
 
+/// [`write_fixed`] as a `Display` value: `Fixed(v, decimals)`.
+#[derive(Clone, Copy, Debug)]
+pub struct Fixed(pub f32, pub u32);
+
+impl fmt::Display for Fixed {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write_fixed(f, self.0, self.1)
+    }
+}
+
 /// Appends `v` with `decimals` digits after the point; a full buffer
 /// truncates the line (the reader sees a short line, never a panic).
 pub fn fixed(out: &mut impl Write, v: f32, decimals: u32) {
