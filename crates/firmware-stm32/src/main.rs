@@ -42,7 +42,7 @@ fn panic(info: &core::panic::PanicInfo) -> ! {
 #[cfg(target_os = "none")]
 #[rtic::app(device = embassy_stm32, peripherals = false, dispatchers = [FDCAN2_IT0, FDCAN2_IT1])]
 mod app {
-    use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+    use core::sync::atomic::{AtomicBool, AtomicU16, AtomicU32, Ordering};
 
     use cortex_m::peripheral::DWT;
     use embassy_stm32::pac;
@@ -59,7 +59,9 @@ mod app {
     use firmware_stm32::inrush::Inrush;
     use firmware_stm32::profile::{BoardProfile, DEFAULT, TemperatureSensor};
     use firmware_stm32::protocol::{MAX_LINE, OutLine};
+    use firmware_stm32::stream::{self, MAX_FRAME, Record};
     use heapless::Vec;
+    use heapless::spsc::{Consumer, Producer, Queue};
     use rtic_monotonics::systick::prelude::*;
 
     use super::Mono;
@@ -73,6 +75,9 @@ mod app {
     /// Cycles of the last and of the longest current-loop run.
     static CYCLES_LAST: AtomicU32 = AtomicU32::new(0);
     static CYCLES_MAX: AtomicU32 = AtomicU32::new(0);
+    /// The binary stream's decimation (0: off), set by the console's `b`
+    /// request and read by the current loop.
+    static STREAM_EVERY: AtomicU16 = AtomicU16::new(0);
     /// The current loop's budget (cycles): 90 % of a PWM period, the rest
     /// for the UART interrupt and the tasks.
     const BUDGET: u32 = SYSCLK_HZ / PROFILE.pwm_hz * 9 / 10;
@@ -94,6 +99,13 @@ mod app {
         icl: embassy_stm32::gpio::Flex<'static>,
         /// Its controller.
         inrush: Inrush,
+        /// Stream records from the current loop to the console: the loop
+        /// only copies a record in (or drops it when the UART is behind);
+        /// the console encodes and sends.
+        stream_tx: Producer<'static, Record>,
+        stream_rx: Consumer<'static, Record>,
+        /// Periods until the next stream record.
+        stream_count: u16,
         /// The drivers that must outlive `init` (dropping one stops it).
         _hw: setup_hw::Hardware,
     }
@@ -107,7 +119,11 @@ mod app {
         }
     }
 
-    #[init(local = [tx: [u8; 512] = [0; 512], rx: [u8; 256] = [0; 256]])]
+    #[init(local = [
+        tx: [u8; 512] = [0; 512],
+        rx: [u8; 256] = [0; 256],
+        stream: Queue<Record, 32> = Queue::new(),
+    ])]
     fn init(cx: init::Context) -> (Shared, Local) {
         // The reset cause, before anything else touches it.
         let csr = pac::RCC.csr().read();
@@ -165,6 +181,7 @@ mod app {
         wdg.unleash();
 
         let board = G474Board::new(&PROFILE, hw.arr);
+        let (stream_tx, stream_rx) = cx.local.stream.split();
         console::spawn().ok();
         supervisor::spawn().ok();
         (
@@ -182,6 +199,9 @@ mod app {
                 led,
                 icl,
                 inrush: Inrush::new(&PROFILE),
+                stream_tx,
+                stream_rx,
+                stream_count: 0,
                 _hw: hw,
             },
         )
@@ -198,15 +218,30 @@ mod app {
     }
 
     /// One PWM period: samples in, `Drive::step`, duties out, deadline.
-    #[task(binds = ADC1_2, priority = 15, shared = [drive], local = [board, clock])]
+    #[task(binds = ADC1_2, priority = 15, shared = [drive], local = [board, clock, stream_tx, stream_count])]
     fn current_loop(mut cx: current_loop::Context) {
         let t0 = DWT::cycle_count();
         let board = cx.local.board;
         board.read_adcs();
         let now = cx.local.clock.at(t0);
         board.now = now;
+        let every = STREAM_EVERY.load(Ordering::Relaxed);
+        let count = cx.local.stream_count;
+        let tx = cx.local.stream_tx;
         cx.shared.drive.lock(|d| {
             let _ = control_period(d, board, now);
+            // The stream: one record every `every` periods, copied, never
+            // waited for (a full queue drops it; the gap in `k` shows it).
+            if every != 0 {
+                if *count == 0 {
+                    *count = every;
+                    let k = HEARTBEAT.load(Ordering::Relaxed);
+                    let _ = tx.enqueue(Record::from_telemetry(k, &d.telemetry()));
+                }
+                *count -= 1;
+            } else {
+                *count = 0;
+            }
         });
         let used = DWT::cycle_count().wrapping_sub(t0);
         if used > BUDGET || board.overrun() {
@@ -249,7 +284,7 @@ mod app {
     }
 
     /// The UART console.
-    #[task(priority = 2, shared = [drive], local = [uart, console])]
+    #[task(priority = 2, shared = [drive], local = [uart, console, stream_rx])]
     async fn console(mut cx: console::Context) {
         let uart = cx.local.uart;
         let console = cx.local.console;
@@ -293,6 +328,7 @@ mod app {
                                     &mut Locked(&mut cx.shared.drive),
                                     &mut out,
                                 );
+                                STREAM_EVERY.store(console.stream_decimation(), Ordering::Relaxed);
                             }
                             line.clear();
                             send(uart, &out).await;
@@ -316,8 +352,25 @@ mod app {
                 Console::telemetry(&mut Locked(&mut cx.shared.drive), uptime_ms, &mut out);
                 send(uart, &out).await;
             }
+            while let Some(rec) = cx.local.stream_rx.dequeue() {
+                let mut frame = [0u8; MAX_FRAME];
+                let n = stream::encode(&rec, &mut frame);
+                send_frame(uart, &frame[..n]).await;
+            }
             Mono::delay(1.millis()).await;
         }
+    }
+
+    /// Sends one binary stream frame (COBS, its own delimiters, no CRLF)
+    /// once the UART has drained, as [`send`] does for lines.
+    async fn send_frame(uart: &mut BufferedUart<'static>, frame: &[u8]) {
+        if Mono::timeout_after(50.millis(), uart.flush())
+            .await
+            .is_err()
+        {
+            return;
+        }
+        let _ = Mono::timeout_after(50.millis(), uart.write_all(frame)).await;
     }
 
     /// The watchdog (petted only while the current loop runs), the LED, the
