@@ -1,4 +1,5 @@
-//! Host benchmark of one `Drive::step` (target ≤ 100 ns) and of its parts.
+//! Host benchmark of one `Drive::step` (target ≤ 100 ns) and of its parts,
+//! with the drive that ships ([`DriveSettings::digital`] at 5 kHz).
 //!
 //! `cargo bench -p erl-core`. The measurements are a precomputed steady
 //! state at 100 rad/s under 10 N·m (currents rotating at ω_s, encoder counting
@@ -73,12 +74,7 @@ impl Feed {
 }
 
 fn drive_in(mode: ControlMode) -> (Drive, Feed) {
-    let mut s = DriveSettings::paper(T_S as f32);
-    s.speed.reaching = s.speed.reaching.with_boundary_layer(1.0);
-    s.current_speed.reaching_d = s.current_speed.reaching_d.with_boundary_layer(1.0);
-    s.current_speed.reaching_q = s.current_speed.reaching_q.with_boundary_layer(4.0);
-    s.position.reaching = s.position.reaching.with_boundary_layer(5.0);
-    let mut d = Drive::new(s.try_build().unwrap());
+    let mut d = Drive::new(DriveSettings::digital(T_S as f32).try_build().unwrap());
     let mut feed = Feed {
         trace: trace(),
         k: 0,
@@ -149,7 +145,7 @@ fn bench_step(c: &mut Criterion) {
         );
     }
     // Idle: the checks, transforms, observer and flux model without control.
-    let mut d = Drive::new(DriveSettings::paper(T_S as f32).try_build().unwrap());
+    let mut d = Drive::new(DriveSettings::digital(T_S as f32).try_build().unwrap());
     let mut feed = Feed {
         trace: trace(),
         k: 0,

@@ -23,11 +23,12 @@
 //!
 //! # Delay compensation
 //! In a digital drive the voltage computed from the sample at t_k is applied
-//! over [t_{k+1}, t_{k+2}]. With [`CurrentSmc::predict`] the drive first
+//! over [t_{k+1}, t_{k+2}]. With [`CurrentPredictor`] the drive first
 //! predicts i(t_{k+1}) from the sample and the *realized* voltage being
 //! applied over [t_k, t_{k+1}] (a forward-Euler step of the equations above),
 //! and the surfaces are evaluated on the prediction.
 
+use crate::control::Controller;
 use crate::error::{ParamError, Within};
 use crate::motor::MotorModel;
 use crate::reaching::{ReachingLaw, ReachingLawSettings};
@@ -63,7 +64,6 @@ impl CurrentSmcSettings {
             d: self.reaching_d.try_build().within("reaching_d")?,
             q: self.reaching_q.try_build().within("reaching_q")?,
             sigma_l_s: motor.sigma_l_s,
-            inv_sigma_l_s: 1.0 / motor.sigma_l_s,
             r_eq: motor.r_eq,
             rr_lm_over_lr2: motor.rr_lm_over_lr2,
             lm_over_lr: motor.lm_over_lr,
@@ -77,7 +77,6 @@ pub struct CurrentSmc {
     d: ReachingLaw,
     q: ReachingLaw,
     sigma_l_s: f32,
-    inv_sigma_l_s: f32,
     r_eq: f32,
     rr_lm_over_lr2: f32,
     lm_over_lr: f32,
@@ -119,10 +118,29 @@ impl CurrentSmc {
     pub fn reaching_q(&self) -> &ReachingLaw {
         &self.q
     }
+}
 
-    /// One step: equivalent control (32)–(33) plus switching (34)–(35).
+/// What became of a current-loop output: the voltage reference, and the
+/// voltage the limit and the modulator realized, both in the controller's
+/// frame (V).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CurrentRealized {
+    /// The controller's reference v* (V).
+    pub v_ref: Dq,
+    /// The realized voltage (V).
+    pub v_realized: Dq,
+}
+
+impl Controller for CurrentSmc {
+    /// Stateless: the surfaces (26)–(27) need only the present currents.
+    type State = ();
+    type Input = CurrentInput;
+    type Output = CurrentOutput;
+    type Realized = CurrentRealized;
+
+    /// Equivalent control (32)–(33) plus switching (34)–(35).
     #[inline(always)]
-    pub fn step(&self, x: &CurrentInput) -> CurrentOutput {
+    fn output(&self, _: &(), x: &CurrentInput) -> CurrentOutput {
         let s_d = x.i_ref.d - x.i.d; // (26)
         let s_q = x.i_ref.q - x.i.q; // (27)
         let v_d_eq = self.sigma_l_s * (x.i_ref_dot.d - x.omega_s * x.i.q) + self.r_eq * x.i.d
@@ -136,18 +154,47 @@ impl CurrentSmc {
         }
     }
 
-    /// The current after `t_s` seconds under the voltage `v` (V), by one
-    /// forward-Euler step of the stator equations above.
+    /// Nothing to advance: the sliding mode needs no anti-windup.
     #[inline(always)]
-    pub fn predict(&self, i: Dq, v: Dq, omega_s: f32, omega_e: f32, psi_rd: f32, t_s: f32) -> Dq {
-        let h = t_s * self.inv_sigma_l_s;
+    fn update(&self, _: &mut (), _: &CurrentInput, _: &CurrentRealized) {}
+}
+
+/// The one-period current prediction of the delay compensation: a
+/// forward-Euler step of the stator equations above, over T_s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CurrentPredictor {
+    /// T_s/(σL_s) (A/(V·s)·s = A/V).
+    h: f32,
+    sigma_l_s: f32,
+    r_eq: f32,
+    rr_lm_over_lr2: f32,
+    lm_over_lr: f32,
+}
+
+impl CurrentPredictor {
+    /// The predictor for `motor` over the period `t_s` (s).
+    pub fn new(motor: &MotorModel, t_s: f32) -> Self {
+        Self {
+            h: t_s * (1.0 / motor.sigma_l_s),
+            sigma_l_s: motor.sigma_l_s,
+            r_eq: motor.r_eq,
+            rr_lm_over_lr2: motor.rr_lm_over_lr2,
+            lm_over_lr: motor.lm_over_lr,
+        }
+    }
+
+    /// The current (A) one period after the sample `i` under the voltage
+    /// `v` (V), at the frame speed `omega_s`, the rotor speed `omega_e`
+    /// (rad/s, electrical) and the flux `psi_rd` (Wb).
+    #[inline(always)]
+    pub fn predict(&self, i: Dq, v: Dq, omega_s: f32, omega_e: f32, psi_rd: f32) -> Dq {
         let di_d =
             v.d - self.r_eq * i.d + self.sigma_l_s * omega_s * i.q + self.rr_lm_over_lr2 * psi_rd;
         let di_q = v.q
             - self.r_eq * i.q
             - self.sigma_l_s * omega_s * i.d
             - self.lm_over_lr * omega_e * psi_rd;
-        Dq::new(i.d + h * di_d, i.q + h * di_q)
+        Dq::new(i.d + self.h * di_d, i.q + self.h * di_q)
     }
 }
 
@@ -166,14 +213,17 @@ mod tests {
         let psi = 0.99;
         let omega_e = 2.0 * 100.0;
         let omega_s = omega_e + m.slip(i.q, psi);
-        let out = c.step(&CurrentInput {
-            i,
-            i_ref: i,
-            i_ref_dot: Dq::default(),
-            omega_s,
-            omega_e,
-            psi_rd: psi,
-        });
+        let out = c.output(
+            &(),
+            &CurrentInput {
+                i,
+                i_ref: i,
+                i_ref_dot: Dq::default(),
+                omega_s,
+                omega_e,
+                psi_rd: psi,
+            },
+        );
         let p = m.params;
         let v_q = p.r_s * i.q + omega_s * (m.sigma_l_s * i.d + m.lm_over_lr * psi);
         let v_d = p.r_s * i.d - omega_s * m.sigma_l_s * i.q;

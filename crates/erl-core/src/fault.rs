@@ -1,4 +1,4 @@
-//! Faults the drive detects (DESIGN.md §7).
+//! Faults the drive detects (docs/design.md §7).
 //!
 //! A fault is a value returned by the step, never a panic. On any fault the
 //! caller drives the inverter to its safe state (all switches off; the
@@ -135,6 +135,35 @@ pub struct Fault {
     pub value: f32,
     /// The limit it crossed (same unit).
     pub limit: f32,
+}
+
+/// A check that tripped, before it is stamped with the time: what, the value
+/// that tripped it and the limit it crossed (as in [`Fault`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Trip {
+    /// The cause.
+    pub kind: FaultKind,
+    /// The value that tripped it.
+    pub value: f32,
+    /// The limit it crossed.
+    pub limit: f32,
+}
+
+impl Trip {
+    /// A trip of `kind` at `value` against `limit`.
+    pub const fn new(kind: FaultKind, value: f32, limit: f32) -> Self {
+        Self { kind, value, limit }
+    }
+
+    /// The fault detected at `t`.
+    pub const fn at(self, t: Instant) -> Fault {
+        Fault {
+            kind: self.kind,
+            t,
+            value: self.value,
+            limit: self.limit,
+        }
+    }
 }
 
 impl fmt::Display for Fault {

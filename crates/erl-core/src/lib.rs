@@ -18,7 +18,8 @@
 //!   reaching times (10) and (15).
 //! - [`motor`]: the controller's motor parameters and derived constants.
 //! - [`speed`], [`position`], [`current`]: the sliding-mode controllers
-//!   (17)–(25), (37)–(42), (26)–(35).
+//!   (17)–(25), (37)–(42), (26)–(35); [`control`]: the step shape they and
+//!   the PIs share (`output`, then `update` with the realized output).
 //! - [`irfoc`]: the rotor-flux current model, slip (5)/(7) and angle (8).
 //! - [`observer`]: speed and load torque from the encoder, for f₁ = T_L/J.
 //! - [`pi`]: the PI cascade the sliding-mode controllers are compared with.
@@ -31,8 +32,14 @@
 //! # Three tiers
 //! Settings in physical units (`…Settings`) are validated by `try_build`,
 //! which returns a runtime object or a [`ParamError`] naming the parameter;
-//! the runtime object's `step` takes `&self`, the state and the inputs. The
+//! the runtime object's methods take `&self`, the state and the inputs. The
 //! step never validates and never divides by a configuration value.
+//!
+//! # Features
+//! - `serde`: serialize and deserialize the settings.
+//! - `sim`: [`Drive::start_magnetized`](drive::Drive::start_magnetized), the
+//!   simulation's shortcut to the magnetized steady state with the offsets
+//!   taken as zero. The firmware does not enable it.
 //!
 //! # Notation and units
 //! SI units everywhere: A, V, Wb, Ω, H, s, rad, rad/s, N·m, kg·m². "Speed" Ω
@@ -53,6 +60,7 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod control;
 pub mod current;
 pub mod drive;
 pub mod error;
@@ -71,11 +79,11 @@ pub mod time;
 pub mod transforms;
 
 pub use drive::{
-    CLEAR_QUIET_PERIODS, Command, CommandError, ComputationDelay, ControlMode, CurrentLaw,
-    CurrentSensing, Drive, DriveConfig, DriveSettings, LoadCompensation, Measurements, Mode,
-    PositionReference, PwmCommand, ReferenceDerivative, SpeedLaw, SpeedReference, SpeedSource,
-    Telemetry, VoltageLimit,
+    CLEAR_QUIET_PERIODS, Command, CommandError, ComputationDelay, ControlMode, CurrentCtl,
+    CurrentLaw, CurrentSensing, Drive, DriveConfig, DriveSettings, LoadCompensation, Measurements,
+    Mode, PositionReference, PwmCommand, ReconfigureError, ReferenceDerivative, SpeedCtl, SpeedLaw,
+    SpeedReference, SpeedSource, Telemetry, VoltageLimit,
 };
 pub use error::{ParamError, ParamPath};
-pub use fault::{Channel, Fault, FaultKind, FaultLimits, PHASE_OPEN_RATIO, Phase};
+pub use fault::{Channel, Fault, FaultKind, FaultLimits, PHASE_OPEN_RATIO, Phase, Trip};
 pub use time::Instant;

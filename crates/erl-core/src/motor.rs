@@ -42,7 +42,7 @@ impl Default for MotorParams {
 }
 
 impl MotorParams {
-    /// The paper's motor (section 4, DESIGN.md §2): 3 kW, 4 poles, 1415 rpm,
+    /// The paper's motor (section 4, docs/design.md §2): 3 kW, 4 poles, 1415 rpm,
     /// with this project's default f_v = 0.002 N·m·s/rad and ψ_r* = 0.99 Wb.
     pub const PAPER: Self = Self {
         r_s: 1.84,
@@ -99,6 +99,7 @@ impl MotorParams {
             k_t,
             a: f_v / j,
             b: k_t / j,
+            inv_j: 1.0 / j,
             i_sd_ref: psi_r_ref / l_m,
         })
     }
@@ -133,6 +134,8 @@ pub struct MotorModel {
     pub a: f32,
     /// b = K_t/J ((rad/s²)/A) of (18).
     pub b: f32,
+    /// 1/J (1/(kg·m²)): f₁ = T_L/J of (18) from a load torque.
+    pub inv_j: f32,
     /// Magnetizing-current reference i_sd* = ψ_r*/L_m (A).
     pub i_sd_ref: f32,
 }

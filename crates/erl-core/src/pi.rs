@@ -1,5 +1,5 @@
 //! A PI cascade, the reference against which the sliding-mode controllers
-//! are compared (DESIGN.md §5, `compare-smc`).
+//! are compared (docs/design.md §5, `compare-smc`).
 //!
 //! # Speed PI
 //! i_sq* = k_p e + x + f₁/b with e = Ω* − Ω; the integral x advances by
@@ -16,9 +16,12 @@
 //! *realized* voltage the modulator returns: x advances by
 //! T·k_i·(e + (v_realized − v*)/k_p).
 
+use crate::control::Controller;
+use crate::current::{CurrentInput, CurrentOutput, CurrentRealized};
 use crate::error::{ParamError, positive, require};
 use crate::math;
 use crate::motor::MotorModel;
+use crate::speed::{SpeedInput, SpeedOutput};
 use crate::transforms::Dq;
 
 /// Speed-PI settings.
@@ -82,20 +85,37 @@ pub struct SpeedPiState {
     pub limited: bool,
 }
 
-impl SpeedPi {
-    /// One step: the limited i_sq* (A) for the speed `omega`, the reference
-    /// `omega_ref` (rad/s) and the load estimate `f1` (rad/s²).
-    #[inline]
-    pub fn step(&self, st: &mut SpeedPiState, omega: f32, omega_ref: f32, f1: f32) -> f32 {
-        let e = omega_ref - omega;
-        let raw = self.k_p * e + st.x + f1 * self.inv_b;
-        let out = math::clamp_sym(raw, self.i_sq_max);
-        st.limited = out != raw;
-        // Integrate unless that drives the output further into the limit.
-        if !st.limited || (raw > 0.0) != (e > 0.0) {
+impl Controller for SpeedPi {
+    type State = SpeedPiState;
+    type Input = SpeedInput;
+    type Output = SpeedOutput;
+    /// The PI's own limited output: it does not hold on voltage saturation.
+    type Realized = SpeedOutput;
+
+    /// The limited i_sq* (A) for the speed error Ω* − Ω and the load
+    /// estimate f₁ (rad/s²); `omega_ref_dot` is not used. `s` is 0.
+    #[inline(always)]
+    fn output(&self, st: &SpeedPiState, x: &SpeedInput) -> SpeedOutput {
+        let e = x.omega_ref - x.omega;
+        let raw = self.k_p * e + st.x + x.f1 * self.inv_b;
+        let i_sq_ref = math::clamp_sym(raw, self.i_sq_max);
+        SpeedOutput {
+            i_sq_ref,
+            s: 0.0,
+            limited: i_sq_ref != raw,
+        }
+    }
+
+    /// Integrates unless that drives the output further into the limit. A
+    /// limited output has the sign of the unlimited one, so the realized
+    /// output tells the direction.
+    #[inline(always)]
+    fn update(&self, st: &mut SpeedPiState, x: &SpeedInput, r: &SpeedOutput) {
+        let e = x.omega_ref - x.omega;
+        st.limited = r.limited;
+        if !r.limited || (r.i_sq_ref > 0.0) != (e > 0.0) {
             st.x += self.k_i_t * e;
         }
-        out
     }
 }
 
@@ -151,43 +171,40 @@ pub struct CurrentPi {
 pub struct CurrentPiState {
     /// Integral parts (V).
     pub x: Dq,
-    /// The last error, used with the realized voltage (A).
-    pub e: Dq,
-    /// The last reference before the limit (V).
-    pub v_ref: Dq,
 }
 
-impl CurrentPi {
+impl Controller for CurrentPi {
+    type State = CurrentPiState;
+    type Input = CurrentInput;
+    type Output = CurrentOutput;
+    type Realized = CurrentRealized;
+
     /// The voltage reference (V) for the current `i`, the reference `i_ref`,
     /// the frame speed `omega_s`, the rotor speed `omega_e` (rad/s,
-    /// electrical) and the flux estimate `psi_rd` (Wb).
-    #[inline]
-    pub fn step(
-        &self,
-        st: &mut CurrentPiState,
-        i: Dq,
-        i_ref: Dq,
-        omega_s: f32,
-        omega_e: f32,
-        psi_rd: f32,
-    ) -> Dq {
+    /// electrical) and the flux estimate `psi_rd` (Wb); `i_ref_dot` is not
+    /// used. `s` is the error i* − i (A).
+    #[inline(always)]
+    fn output(&self, st: &CurrentPiState, x: &CurrentInput) -> CurrentOutput {
+        let (i, i_ref) = (x.i, x.i_ref);
         let e = Dq::new(i_ref.d - i.d, i_ref.q - i.q);
-        let ff_d = -self.sigma_l_s * omega_s * i.q - self.rr_lm_over_lr2 * psi_rd;
-        let ff_q = self.sigma_l_s * omega_s * i.d + self.lm_over_lr * omega_e * psi_rd;
-        let v = Dq::new(
-            self.k_p * e.d + st.x.d + ff_d,
-            self.k_p * e.q + st.x.q + ff_q,
-        );
-        st.e = e;
-        st.v_ref = v;
-        v
+        let ff_d = -self.sigma_l_s * x.omega_s * i.q - self.rr_lm_over_lr2 * x.psi_rd;
+        let ff_q = self.sigma_l_s * x.omega_s * i.d + self.lm_over_lr * x.omega_e * x.psi_rd;
+        CurrentOutput {
+            v_ref: Dq::new(
+                self.k_p * e.d + st.x.d + ff_d,
+                self.k_p * e.q + st.x.q + ff_q,
+            ),
+            s: e,
+        }
     }
 
-    /// Advances the integrals with the voltage the modulator realized.
-    #[inline]
-    pub fn update(&self, st: &mut CurrentPiState, v_realized: Dq) {
-        st.x.d += self.k_i_t * (st.e.d + (v_realized.d - st.v_ref.d) * self.inv_k_p);
-        st.x.q += self.k_i_t * (st.e.q + (v_realized.q - st.v_ref.q) * self.inv_k_p);
+    /// Advances the integrals by back-calculation on the voltage the
+    /// modulator realized.
+    #[inline(always)]
+    fn update(&self, st: &mut CurrentPiState, x: &CurrentInput, r: &CurrentRealized) {
+        let e = Dq::new(x.i_ref.d - x.i.d, x.i_ref.q - x.i.q);
+        st.x.d += self.k_i_t * (e.d + (r.v_realized.d - r.v_ref.d) * self.inv_k_p);
+        st.x.q += self.k_i_t * (e.q + (r.v_realized.q - r.v_ref.q) * self.inv_k_p);
     }
 }
 
@@ -196,15 +213,26 @@ mod tests {
     use super::*;
     use crate::motor::MotorParams;
 
+    fn speed_step(pi: &SpeedPi, st: &mut SpeedPiState, omega: f32, omega_ref: f32) -> f32 {
+        let x = SpeedInput {
+            omega,
+            omega_ref,
+            ..Default::default()
+        };
+        let out = pi.output(st, &x);
+        pi.update(st, &x, &out);
+        out.i_sq_ref
+    }
+
     #[test]
     fn speed_pi_holds_the_integral_in_the_limit() {
         let m = MotorParams::PAPER.try_build().unwrap();
         let pi = SpeedPiSettings::default().try_build(&m, 2e-4).unwrap();
         let mut st = SpeedPiState::default();
-        assert_eq!(pi.step(&mut st, 0.0, 100.0, 0.0), 7.0);
+        assert_eq!(speed_step(&pi, &mut st, 0.0, 100.0), 7.0);
         assert_eq!(st.x, 0.0);
         // Overshoot: the error reverses, the integral unwinds.
-        pi.step(&mut st, 100.5, 100.0, 0.0);
+        speed_step(&pi, &mut st, 100.5, 100.0);
         assert!(st.x < 0.0);
     }
 
@@ -213,14 +241,23 @@ mod tests {
         let m = MotorParams::PAPER.try_build().unwrap();
         let pi = CurrentPiSettings::default().try_build(&m, 2e-4).unwrap();
         let mut st = CurrentPiState::default();
-        let i = Dq::new(0.0, 0.0);
-        let i_ref = Dq::new(0.0, 5.0);
+        let x = CurrentInput {
+            i_ref: Dq::new(0.0, 5.0),
+            ..Default::default()
+        };
         // The modulator realizes nothing of the q request: without
         // anti-windup x would grow by k_i·e·T every step (0.9 V per step
         // here); with it, x settles at the fixed point x = 0.
         for _ in 0..10_000 {
-            let _ = pi.step(&mut st, i, i_ref, 0.0, 0.0, 0.0);
-            pi.update(&mut st, Dq::new(0.0, 0.0));
+            let out = pi.output(&st, &x);
+            pi.update(
+                &mut st,
+                &x,
+                &CurrentRealized {
+                    v_ref: out.v_ref,
+                    v_realized: Dq::new(0.0, 0.0),
+                },
+            );
         }
         assert!(st.x.q.abs() < 1e-3, "wound up to {}", st.x.q);
     }

@@ -21,6 +21,7 @@
 //! so that dS_θ/dt = −b·k_θ·sw/N + d and S_θ·dS_θ/dt < 0 for b·k_θ > |d|.
 //! On the surface, de_θ/dt = −λe_θ: no overshoot, time constant 1/λ.
 
+use crate::control::Controller;
 use crate::error::{ParamError, Within, positive};
 use crate::math;
 use crate::motor::MotorModel;
@@ -124,10 +125,18 @@ impl PositionSmc {
         let i_n = -self.reaching.term(s); // (42), sign for (37)
         (i_eq + i_n, s)
     }
+}
 
-    /// One step: the limited i_sq* (A).
+impl Controller for PositionSmc {
+    /// Stateless: (38) needs only the measured position and speed.
+    type State = ();
+    type Input = PositionInput;
+    type Output = PositionOutput;
+    type Realized = PositionOutput;
+
+    /// The limited i_sq* (A) and S_θ.
     #[inline(always)]
-    pub fn step(&self, x: &PositionInput) -> PositionOutput {
+    fn output(&self, _: &(), x: &PositionInput) -> PositionOutput {
         let (raw, s) = self.law(x);
         let i_sq_ref = math::clamp_sym(raw, self.i_sq_max);
         PositionOutput {
@@ -136,6 +145,10 @@ impl PositionSmc {
             limited: i_sq_ref != raw,
         }
     }
+
+    /// Nothing to advance.
+    #[inline(always)]
+    fn update(&self, _: &mut (), _: &PositionInput, _: &PositionOutput) {}
 }
 
 #[cfg(test)]
@@ -147,11 +160,14 @@ mod tests {
     fn behind_the_target_pushes_forward() {
         let m = MotorParams::PAPER.try_build().unwrap();
         let c = PositionSmcSettings::PAPER.try_build(&m).unwrap();
-        let out = c.step(&PositionInput {
-            theta: 0.0,
-            theta_ref: 240f32.to_radians(),
-            ..Default::default()
-        });
+        let out = c.output(
+            &(),
+            &PositionInput {
+                theta: 0.0,
+                theta_ref: 240f32.to_radians(),
+                ..Default::default()
+            },
+        );
         assert_eq!(out.i_sq_ref, 7.0);
         assert!(out.s < 0.0 && out.limited);
     }
@@ -161,10 +177,13 @@ mod tests {
         let m = MotorParams::PAPER.try_build().unwrap();
         let c = PositionSmcSettings::PAPER.try_build(&m).unwrap();
         let f1 = 10.0 / 0.0154;
-        let out = c.step(&PositionInput {
-            f1,
-            ..Default::default()
-        });
+        let out = c.output(
+            &(),
+            &PositionInput {
+                f1,
+                ..Default::default()
+            },
+        );
         assert!((out.i_sq_ref - 10.0 / m.k_t).abs() < 1e-4);
     }
 }

@@ -20,8 +20,10 @@
 //! (or the drive reports that the voltage is saturated) the integral z is held:
 //! otherwise z grows during every saturated speed step, S_Ω keeps the sign of
 //! the wound-up integral long after e_Ω has vanished, and the switching term
-//! pushes the wrong way (see the README, "Departures from the paper").
+//! pushes the wrong way. The paper does not limit (25); the limit and this
+//! hold are departures from it.
 
+use crate::control::Controller;
 use crate::error::{ParamError, Within, negative, positive};
 use crate::math;
 use crate::motor::MotorModel;
@@ -128,24 +130,58 @@ impl SpeedSmc {
         let i_sq_ref = (u + self.a * x.omega_ref + x.omega_ref_dot + x.f1) * self.inv_b; // (25)
         (i_sq_ref, s)
     }
+}
 
-    /// One step: returns the limited i_sq* (A) and advances the integral,
-    /// unless the output is limited or `hold` (the voltage is saturated).
+/// Output of one speed-controller period.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SpeedOutput {
+    /// The limited reference i_sq* (A).
+    pub i_sq_ref: f32,
+    /// The sliding variable S_Ω (rad/s), 0 for the PI.
+    pub s: f32,
+    /// True when the limit ±i_sq_max was active.
+    pub limited: bool,
+}
+
+/// What became of a speed-loop output: the output itself, and whether the
+/// current loop could realize it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SpeedRealized {
+    /// The output as the controller produced it.
+    pub out: SpeedOutput,
+    /// The stator voltage was limited (by the d-priority circle or the
+    /// modulator) in the last period the drive knows of, so the torque asked
+    /// for was not realized.
+    pub voltage_saturated: bool,
+}
+
+impl Controller for SpeedSmc {
+    type State = SpeedSmcState;
+    type Input = SpeedInput;
+    type Output = SpeedOutput;
+    type Realized = SpeedRealized;
+
+    /// The limited i_sq* (A) of (25) and S_Ω of (17).
     #[inline(always)]
-    pub fn step(&self, st: &mut SpeedSmcState, x: &SpeedInput, hold: bool) -> f32 {
+    fn output(&self, st: &SpeedSmcState, x: &SpeedInput) -> SpeedOutput {
         let (raw, s) = self.law(st, x);
-        let out = math::clamp_sym(raw, self.i_sq_max);
-        st.s = s;
-        st.limited = out != raw;
-        if !(st.limited || hold) {
-            st.z += self.k_int_t_s * (x.omega - x.omega_ref);
+        let i_sq_ref = math::clamp_sym(raw, self.i_sq_max);
+        SpeedOutput {
+            i_sq_ref,
+            s,
+            limited: i_sq_ref != raw,
         }
-        out
     }
 
-    /// Resets the integral (on entry to speed mode): S_Ω starts at e_Ω.
-    pub fn reset(&self, st: &mut SpeedSmcState) {
-        *st = SpeedSmcState::default();
+    /// Records S_Ω and advances the integral of (17), unless the output was
+    /// limited or the voltage saturated (the integral is held).
+    #[inline(always)]
+    fn update(&self, st: &mut SpeedSmcState, x: &SpeedInput, r: &SpeedRealized) {
+        st.s = r.out.s;
+        st.limited = r.out.limited;
+        if !(r.out.limited || r.voltage_saturated) {
+            st.z += self.k_int_t_s * (x.omega - x.omega_ref);
+        }
     }
 }
 
@@ -154,6 +190,20 @@ mod tests {
     use super::*;
     use crate::motor::MotorParams;
     use std::string::ToString;
+
+    /// One period as the drive runs it: output, then update.
+    fn step(c: &SpeedSmc, st: &mut SpeedSmcState, x: &SpeedInput, saturated: bool) -> f32 {
+        let out = c.output(st, x);
+        c.update(
+            st,
+            x,
+            &SpeedRealized {
+                out,
+                voltage_saturated: saturated,
+            },
+        );
+        out.i_sq_ref
+    }
 
     fn smc() -> SpeedSmc {
         let m = MotorParams::PAPER.try_build().unwrap();
@@ -169,7 +219,7 @@ mod tests {
             omega_ref: 100.0,
             ..Default::default()
         };
-        let i = c.step(&mut st, &x, false);
+        let i = step(&c, &mut st, &x, false);
         assert_eq!(i, 7.0);
         assert!(st.limited);
         assert_eq!(st.z, 0.0);
@@ -188,7 +238,7 @@ mod tests {
             omega_ref_dot: 0.0,
             f1,
         };
-        let i = c.step(&mut st, &x, false);
+        let i = step(&c, &mut st, &x, false);
         let expect = (m.a * 50.0 + f1) / m.b;
         assert!((i - expect).abs() < 1e-5, "{i} vs {expect}");
         // T_L/K_t + f_v Ω/K_t = 3.5774 + 0.0358 A.
@@ -207,7 +257,7 @@ mod tests {
             omega_ref: 10.0,
             ..Default::default()
         };
-        c.step(&mut st, &x, false);
+        step(&c, &mut st, &x, false);
         assert!(!st.limited);
         let e = 10.001f32 - 10.0;
         let expect = (-5000.0 - m.a) * e * t_s;
@@ -218,11 +268,11 @@ mod tests {
         );
         // The next surface is e − z.
         let z = st.z;
-        c.step(&mut st, &x, false);
+        step(&c, &mut st, &x, false);
         assert!((st.s - (e - z)).abs() < 1e-6);
         // Voltage saturation holds the integral too.
         let z = st.z;
-        c.step(&mut st, &x, true);
+        step(&c, &mut st, &x, true);
         assert_eq!(st.z, z);
     }
 

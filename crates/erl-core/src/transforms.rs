@@ -1,6 +1,6 @@
 //! Clarke and Park transforms and their inverses.
 //!
-//! Amplitude-invariant Clarke transform (DESIGN.md §3):
+//! Amplitude-invariant Clarke transform (docs/design.md §3):
 //! x_αβ = (2/3)(x_a + a·x_b + a²·x_c), a = e^(j2π/3), so |x_αβ| is the phase
 //! peak. Phase sequence a-b-c gives positive rotation. Park rotates αβ into
 //! the frame at angle θ: x_dq = e^(−jθ)·x_αβ.

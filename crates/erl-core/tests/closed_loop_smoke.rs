@@ -89,14 +89,9 @@ fn flux_band(r: &Run, from: f64) -> (f64, f64) {
 
 #[test]
 fn speed_steps_track_in_the_digital_drive() {
-    let mut s = DriveSettings::paper(2e-4);
-    // The paper's k_Ω = −5000 1/s is far beyond what a 5 kHz loop behind a
-    // 400 rad/s observer can carry; the digital drive uses −300.
-    s.speed.k_omega = -300.0;
-    s.speed.reaching = s.speed.reaching.with_boundary_layer(1.0);
-    s.current_speed.reaching_d = s.current_speed.reaching_d.with_boundary_layer(1.0);
-    s.current_speed.reaching_q = s.current_speed.reaching_q.with_boundary_layer(4.0);
-    let r = run_speed_steps(s, true);
+    // The drive that ships: the paper's k_Ω = −5000 1/s is far beyond what a
+    // 5 kHz loop behind a 400 rad/s observer can carry.
+    let r = run_speed_steps(DriveSettings::digital(2e-4), true);
     let e1 = max_abs_err(&r, 0.3, 0.4, 100.0);
     let e2 = max_abs_err(&r, 0.6, 0.65, 50.0);
     let e3 = max_abs_err(&r, 0.85, 0.9, 50.0);
@@ -135,15 +130,11 @@ fn speed_steps_track_in_the_ideal_setting_with_paper_gains() {
 
 #[test]
 fn position_square_wave_settles_without_overshoot() {
-    // The paper's gains with boundary layers: ε = 5 rad/s on S_θ keeps the
+    // The drive that ships. Its boundary layer ε = 5 rad/s on S_θ keeps the
     // encoder's speed noise (≈0.05 rad/s through 10 A per rad/s of S_θ) out
     // of i_sq*; with ε = 2 the q current loop saturates the hexagon at
     // standstill and the flux sags by 6 %.
-    let mut s = DriveSettings::paper(2e-4);
-    s.position.reaching = s.position.reaching.with_boundary_layer(5.0);
-    s.current_position.reaching_d = s.current_position.reaching_d.with_boundary_layer(3.0);
-    s.current_position.reaching_q = s.current_position.reaching_q.with_boundary_layer(3.0);
-    let cfg = s.try_build().unwrap();
+    let cfg = DriveSettings::digital(2e-4).try_build().unwrap();
     let t_s = cfg.t_s() as f64;
     let mut drive = Drive::new(cfg);
     let mut bench = Bench::new(PAPER, true);
@@ -204,12 +195,7 @@ fn position_square_wave_settles_without_overshoot() {
 
 #[test]
 fn start_up_calibrates_magnetizes_and_runs() {
-    let mut s = DriveSettings::paper(2e-4);
-    s.speed.k_omega = -300.0;
-    s.speed.reaching = s.speed.reaching.with_boundary_layer(1.0);
-    s.current_speed.reaching_d = s.current_speed.reaching_d.with_boundary_layer(1.0);
-    s.current_speed.reaching_q = s.current_speed.reaching_q.with_boundary_layer(4.0);
-    let cfg = s.try_build().unwrap();
+    let cfg = DriveSettings::digital(2e-4).try_build().unwrap();
     let t_s = cfg.t_s() as f64;
     let mut drive = Drive::new(cfg);
     let mut bench = Bench::new(PAPER, true);

@@ -2,8 +2,9 @@
 //! and clearing, and robustness to arbitrary measurements.
 
 use erl_core::{
-    CLEAR_QUIET_PERIODS, Channel, Command, CommandError, ControlMode, Drive, DriveSettings,
-    FaultKind, Instant, Measurements, Mode, Phase, PwmCommand, SpeedReference,
+    CLEAR_QUIET_PERIODS, Channel, Command, CommandError, ControlMode, CurrentSensing, Drive,
+    DriveSettings, FaultKind, Instant, Measurements, Mode, Phase, PwmCommand, ReconfigureError,
+    SpeedReference,
 };
 use proptest::prelude::*;
 
@@ -302,14 +303,91 @@ fn switching_to_position_holds_the_present_position() {
 }
 
 #[test]
+fn reconfigure_refuses_structural_changes_while_running() {
+    let (mut d, k) = running();
+    let base = *d.config().settings();
+    type Change = fn(&mut DriveSettings);
+    let changes: [(&str, Change); 4] = [
+        ("t_s", |s| s.t_s = 1e-4),
+        ("encoder_counts_per_rev", |s| {
+            s.encoder_counts_per_rev = 4096
+        }),
+        ("motor.n_p", |s| s.motor.n_p = 3),
+        ("sensing", |s| s.sensing = CurrentSensing::TwoPhase),
+    ];
+    for (field, change) in changes {
+        let mut s = base;
+        change(&mut s);
+        let before = *d.state();
+        assert_eq!(
+            d.reconfigure(s.try_build().unwrap()),
+            Err(ReconfigureError::Structural { field }),
+            "{field}"
+        );
+        assert_eq!(*d.state(), before, "{field}: nothing changes");
+        assert_eq!(
+            *d.config().settings(),
+            base,
+            "{field}: the old config stays"
+        );
+    }
+    // Calibrating and magnetizing run the sensors and the inverter too.
+    let mut c = drive();
+    c.command(Command::Run(ControlMode::Speed)).unwrap();
+    assert_eq!(c.mode(), Mode::Calibrating);
+    let mut s = base;
+    s.t_s = 1e-4;
+    assert_eq!(
+        c.reconfigure(s.try_build().unwrap()),
+        Err(ReconfigureError::Structural { field: "t_s" })
+    );
+    // A tuning change is accepted while running.
+    let mut s = base;
+    s.speed.k_omega = -100.0;
+    assert_eq!(d.reconfigure(s.try_build().unwrap()), Ok(()));
+    assert!(d.step(&healthy(k)).is_ok());
+}
+
+#[test]
+fn a_structural_change_when_stopped_restarts_the_encoder_and_the_estimators() {
+    let (mut d, k) = running();
+    // Move the shaft, then stop.
+    let moved = |k| Measurements {
+        encoder_count: Some(40),
+        ..healthy(k)
+    };
+    d.step(&moved(k)).unwrap();
+    d.command(Command::Stop).unwrap();
+    d.step(&moved(k + 1)).unwrap();
+    assert!(d.position() > 0.0);
+    assert!(d.offsets().1);
+    let mut s = *d.config().settings();
+    s.encoder_counts_per_rev = 4096;
+    s.sensing = CurrentSensing::TwoPhase;
+    assert_eq!(d.reconfigure(s.try_build().unwrap()), Ok(()));
+    assert_eq!(d.config().settings().encoder_counts_per_rev, 4096);
+    assert_eq!(d.position(), 0.0, "the position restarts");
+    assert!(!d.offsets().1, "other sensing: calibrate again");
+    // The next count is the new reference: no jump although it is far
+    // from the last one.
+    let far = |k| Measurements {
+        encoder_count: Some(3000),
+        ..healthy(k)
+    };
+    assert_eq!(d.step(&far(k + 2)), Ok(PwmCommand::Off));
+    assert_eq!(d.position(), 0.0);
+    assert_eq!(d.telemetry().omega_est, 0.0);
+}
+
+#[test]
 fn reconfigure_keeps_the_state() {
     let (mut d, k) = running();
     let before = *d.state();
     let mut s = *d.config().settings();
     s.speed.k_omega = -100.0;
-    d.reconfigure(s.try_build().unwrap());
+    d.reconfigure(s.try_build().unwrap()).unwrap();
     assert_eq!(*d.state(), before);
-    assert_eq!(d.config().speed().k_omega(), -100.0);
+    assert_eq!(d.config().speed_smc().unwrap().k_omega(), -100.0);
     let m = Measurements {
         i_abc: Some([6.1875, -3.09375, -3.09375]),
         ..healthy(k)

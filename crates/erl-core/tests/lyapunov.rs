@@ -10,6 +10,7 @@
 //! boundary layer stays bounded by |S_0|, enters the layer, and stays in it,
 //! under the stated step-size conditions.
 
+use erl_core::control::Controller;
 use erl_core::current::{CurrentInput, CurrentSmcSettings};
 use erl_core::motor::MotorParams;
 use erl_core::position::{PositionInput, PositionSmcSettings};
@@ -165,7 +166,7 @@ proptest! {
             omega_e,
             psi_rd: psi,
         };
-        let out = c.step(&x);
+        let out = c.output(&(), &x);
         let (s_d, s_q) = (out.s.d, out.s.q);
         let omega_s = x.omega_s as f64;
         let p = mm.params;

@@ -12,7 +12,7 @@ use core::fmt::Write;
 
 use erl_core::{
     Command, CommandError, ControlMode, Drive, DriveSettings, Fault, PositionReference,
-    SpeedReference,
+    ReconfigureError, SpeedReference,
 };
 
 use crate::fmt::{fixed, sci};
@@ -211,11 +211,20 @@ impl Console {
     fn set(&mut self, p: ParamId, v: f32, drive: &mut impl DriveAccess, out: &mut OutLine) {
         let candidate = p.set(&self.settings, v);
         match candidate.try_build() {
-            Ok(cfg) => {
-                drive.with(|d| d.reconfigure(cfg));
-                self.settings = candidate;
-                Self::ok(out);
-            }
+            Ok(cfg) => match drive.with(|d| d.reconfigure(cfg)) {
+                Ok(()) => {
+                    self.settings = candidate;
+                    Self::ok(out);
+                }
+                // Not reachable from the parameter table today (it has no
+                // structural parameter), but answered, not ignored.
+                Err(ReconfigureError::Structural { field }) => {
+                    let _ = write!(
+                        out,
+                        "err param {field} must be unchanged while the inverter runs"
+                    );
+                }
+            },
             Err(e) => {
                 let _ = write!(out, "err param {} must be {}", e.path, e.requirement);
             }
@@ -319,8 +328,8 @@ mod tests {
         assert_eq!(ask(&mut c, &mut d, "s speed.k_omega -500").as_str(), "ok");
         assert_eq!(c.settings().speed.k_omega, -500.0);
         assert_eq!(
-            d.config().speed().k_omega(),
-            -500.0,
+            d.config().speed_smc().map(|c| c.k_omega()),
+            Some(-500.0),
             "swapped into the drive"
         );
         assert_eq!(ask(&mut c, &mut d, "r s 50").as_str(), "ok");

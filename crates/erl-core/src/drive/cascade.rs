@@ -1,0 +1,444 @@
+//! Stages 4 to 10: the outer loop, the transforms and the observer, the
+//! modes without switching, the current loop, the voltage limit and the
+//! modulator, and the flux model's advance.
+
+use super::config::{CurrentCtl, DriveConfig, SpeedCtl};
+use super::encoder::Shaft;
+use super::io::PwmCommand;
+use super::protection::Sensed;
+use super::settings::{CurrentSensing, LoadCompensation};
+use super::state::{DriveState, Mode};
+use crate::control::Controller;
+use crate::current::{CurrentInput, CurrentOutput, CurrentRealized};
+use crate::fault::{FaultKind, Phase, Trip};
+use crate::math;
+use crate::position::PositionInput;
+use crate::speed::{SpeedInput, SpeedOutput, SpeedRealized};
+use crate::transforms::{Abc, Dq, Rotation, clarke, clarke_two_phase, inverse_park, park};
+
+/// The feedback of this sample in the controller's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Feedback {
+    /// The speed the controllers use (rad/s, mechanical).
+    pub(super) omega: f32,
+    /// The stator current at the flux angle of the sample (A).
+    pub(super) i_dq: Dq,
+    /// The rotation of the sample's flux angle.
+    pub(super) rot: Rotation,
+}
+
+/// Stage 4: speed and load from the state (the observer's prediction for
+/// this sample), overspeed, then the outer loop in the modes that run it.
+/// Both need only the state and the encoder, so they come before the current
+/// path: on an out-of-order host core the long ERL chain of the outer loop
+/// then overlaps the sensor and transform work. Returns the speed.
+#[inline(always)]
+pub(super) fn outer_loop(
+    cfg: &DriveConfig,
+    st: &mut DriveState,
+    s: &Sensed,
+    sh: &Shaft,
+) -> Result<f32, Trip> {
+    let lim = &cfg.limits;
+    let omega = s.speed.unwrap_or(st.obs.omega);
+    if !(math::abs(omega) <= lim.omega_max) {
+        // Keep the estimate tracking the shaft (without torque: the inverter
+        // is off, or about to be), or it would stay above the limit and the
+        // fault could never clear.
+        cfg.observer.step(&mut st.obs, sh.d_theta, 0.0);
+        return Err(Trip::new(FaultKind::Overspeed, omega, lim.omega_max));
+    }
+    let f1 = match cfg.load {
+        LoadCompensation::None => 0.0,
+        LoadCompensation::Observer => cfg.observer.f1(&st.obs),
+        LoadCompensation::Measured => s.t_l * cfg.motor.inv_j,
+    };
+    match st.mode {
+        Mode::Magnetizing => {
+            st.i_ref = Dq::new(cfg.motor.i_sd_ref, 0.0);
+            st.magnetizing_time += cfg.t_s;
+            if st.magnetizing_time > lim.magnetizing_timeout {
+                return Err(Trip::new(
+                    FaultKind::MagnetizingTimeout,
+                    st.flux.psi_rd,
+                    cfg.psi_ready,
+                ));
+            }
+        }
+        Mode::Speed | Mode::Position => {
+            if st.outer_tick == 0 {
+                let (i_sq_ref, limited) = torque_current(cfg, st, omega, sh.theta, f1);
+                st.i_ref = Dq::new(cfg.motor.i_sd_ref, i_sq_ref);
+                st.outer_limited = limited;
+            }
+            st.outer_tick += 1;
+            if st.outer_tick >= cfg.outer_decimation {
+                st.outer_tick = 0;
+            }
+            check_encoder_moves(cfg, st, sh)?;
+        }
+        _ => {}
+    }
+    Ok(omega)
+}
+
+/// The speed or position controller's period: the limited i_sq* (A) and
+/// whether it was limited.
+#[inline(always)]
+fn torque_current(
+    cfg: &DriveConfig,
+    st: &mut DriveState,
+    omega: f32,
+    theta: f32,
+    f1: f32,
+) -> (f32, bool) {
+    if st.mode == Mode::Speed {
+        let x = SpeedInput {
+            omega,
+            omega_ref: st.speed_ref.omega,
+            omega_ref_dot: st.speed_ref.omega_dot,
+            f1,
+        };
+        let out: SpeedOutput = match &cfg.speed {
+            SpeedCtl::Smc(c) => {
+                let out = c.output(&st.speed_smc, &x);
+                // The integral holds on the saturation of the last period's
+                // voltage: this period's is not known before the current loop.
+                let realized = SpeedRealized {
+                    out,
+                    voltage_saturated: st.v_saturated,
+                };
+                c.update(&mut st.speed_smc, &x, &realized);
+                out
+            }
+            SpeedCtl::Pi(c) => {
+                let out = c.output(&st.speed_pi, &x);
+                c.update(&mut st.speed_pi, &x, &out);
+                out
+            }
+        };
+        (out.i_sq_ref, out.limited)
+    } else {
+        let x = PositionInput {
+            theta,
+            omega,
+            theta_ref: st.pos_ref.theta,
+            theta_ref_dot: st.pos_ref.theta_dot,
+            theta_ref_ddot: st.pos_ref.theta_ddot,
+            f1,
+        };
+        let c = &cfg.position;
+        let out = c.output(&(), &x);
+        c.update(&mut (), &x, &out);
+        st.rec.s_position = out.s;
+        (out.i_sq_ref, out.limited)
+    }
+}
+
+/// Encoder plausibility: the torque at its limit and no counts for longer
+/// than the timeout.
+#[inline(always)]
+fn check_encoder_moves(cfg: &DriveConfig, st: &mut DriveState, sh: &Shaft) -> Result<(), Trip> {
+    if st.outer_limited && sh.d_count == 0 {
+        st.encoder_still_time += cfg.t_s;
+        if st.encoder_still_time > cfg.limits.encoder_timeout {
+            return Err(Trip::new(
+                FaultKind::EncoderNoCounts,
+                st.encoder_still_time,
+                cfg.limits.encoder_timeout,
+            ));
+        }
+    } else {
+        st.encoder_still_time = 0.0;
+    }
+    Ok(())
+}
+
+/// Stages 5 and 6: Clarke, Park at the flux angle of the sample instant,
+/// then the observer advances with this sample's torque.
+#[inline(always)]
+pub(super) fn feedback(
+    cfg: &DriveConfig,
+    st: &mut DriveState,
+    s: &Sensed,
+    sh: &Shaft,
+    omega: f32,
+) -> Feedback {
+    let i_ab = match cfg.sensing {
+        CurrentSensing::ThreePhase => clarke(Abc::from_array(s.i_abc)),
+        CurrentSensing::TwoPhase => clarke_two_phase(s.i_abc[0], s.i_abc[1]),
+    };
+    let rot = Rotation::from_angle(st.flux.theta_s);
+    let i_dq = park(i_ab, rot);
+    let t_e = cfg.motor.torque_factor * st.flux.psi_rd * i_dq.q;
+    cfg.observer.step(&mut st.obs, sh.d_theta, t_e);
+    let rec = &mut st.rec;
+    rec.i_abc = s.i_abc;
+    rec.i_dq = i_dq;
+    rec.u_dc = s.u_dc;
+    rec.omega = omega;
+    rec.t_e_est = t_e;
+    rec.theta = sh.theta;
+    Feedback { omega, i_dq, rot }
+}
+
+/// Stage 7, the modes without switching (idle, calibrating, fault): the
+/// calibration averages the offsets; the flux model runs on.
+#[inline(always)]
+pub(super) fn inverter_off(
+    cfg: &DriveConfig,
+    st: &mut DriveState,
+    s: &Sensed,
+    f: &Feedback,
+) -> Result<PwmCommand, Trip> {
+    if st.mode == Mode::Calibrating {
+        calibrate(cfg, st, &s.raw)?;
+    }
+    cfg.flux.update_speed(&mut st.flux, f.i_dq.q, f.omega);
+    cfg.flux.advance(&mut st.flux, f.i_dq.d);
+    st.reset_for_inverter_off();
+    Ok(PwmCommand::Off)
+}
+
+/// Sums one raw sample; after the last one, checks and keeps the offsets
+/// and goes on to magnetizing (or back to idle).
+#[inline(always)]
+fn calibrate(cfg: &DriveConfig, st: &mut DriveState, raw: &[f32; 3]) -> Result<(), Trip> {
+    for (s, r) in st.cal_sum.iter_mut().zip(raw.iter()) {
+        *s += r;
+    }
+    st.cal_n += 1;
+    if st.cal_n >= cfg.calibration_samples {
+        let lim = &cfg.limits;
+        let mut offsets = [0.0f32; 3];
+        for (k, (o, s)) in offsets.iter_mut().zip(st.cal_sum.iter()).enumerate() {
+            *o = s * cfg.inv_calibration_samples;
+            let checked = k < 2 || cfg.sensing == CurrentSensing::ThreePhase;
+            if checked && !(math::abs(*o) <= lim.i_offset_max) {
+                return Err(Trip::new(
+                    FaultKind::CurrentOffset(Phase::from_index(k)),
+                    *o,
+                    lim.i_offset_max,
+                ));
+            }
+        }
+        st.offsets = offsets;
+        st.calibrated = true;
+        if st.target.is_some() {
+            st.enter_magnetizing();
+        } else {
+            st.mode = Mode::Idle;
+        }
+    }
+    Ok(())
+}
+
+/// Stages 8 and 9 with the current controllers of the configuration: the
+/// SMCs of the mode, or the PIs with their state. Returns the controllers'
+/// output and the duties.
+#[inline(always)]
+pub(super) fn current_loop(
+    cfg: &DriveConfig,
+    st: &mut DriveState,
+    s: &Sensed,
+    f: &Feedback,
+) -> (CurrentOutput, [f32; 3]) {
+    // One match, and each arm its own copy of the path: the PIs' input is
+    // kept for their update only where there is one.
+    match &cfg.current {
+        CurrentCtl::Smc { speed, position } => {
+            let c = if st.mode == Mode::Position {
+                position
+            } else {
+                speed
+            };
+            current_path(cfg, st, s, f, c, &mut ())
+        }
+        CurrentCtl::Pi(c) => {
+            let mut pi = st.current_pi;
+            let r = current_path(cfg, st, s, f, c, &mut pi);
+            st.current_pi = pi;
+            r
+        }
+    }
+}
+
+/// Stage 8, the controllers' output, then stage 9, and the controllers'
+/// update with the voltage realized.
+#[inline(always)]
+fn current_path<C>(
+    cfg: &DriveConfig,
+    st: &mut DriveState,
+    s: &Sensed,
+    f: &Feedback,
+    ctl: &C,
+    ctl_st: &mut C::State,
+) -> (CurrentOutput, [f32; 3])
+where
+    C: Controller<Input = CurrentInput, Output = CurrentOutput, Realized = CurrentRealized>,
+{
+    let x = current_input(cfg, st, f);
+    let out = ctl.output(ctl_st, &x);
+    let (v_realized, duties) = limit_and_modulate(cfg, st, s, f, out.v_ref);
+    let realized = CurrentRealized {
+        v_ref: out.v_ref,
+        v_realized,
+    };
+    ctl.update(ctl_st, &x, &realized);
+    (out, duties)
+}
+
+/// Stage 8: the frame speed, the current predicted over the computation
+/// delay and the filtered reference derivative: the current controllers'
+/// input.
+#[inline(always)]
+fn current_input(cfg: &DriveConfig, st: &mut DriveState, f: &Feedback) -> CurrentInput {
+    cfg.flux.update_speed(&mut st.flux, f.i_dq.q, f.omega);
+    let omega_s = st.flux.omega_s;
+    let omega_e = cfg.motor.n_p * f.omega;
+    let psi_rd = st.flux.psi_rd;
+    let i = match &cfg.predictor {
+        Some(p) => p.predict(f.i_dq, st.v_applied, omega_s, omega_e, psi_rd),
+        None => f.i_dq,
+    };
+    if let Some(alpha) = cfg.ref_dot_alpha {
+        let raw = Dq::new(
+            (st.i_ref.d - st.i_ref_prev.d) * cfg.inv_t_s,
+            (st.i_ref.q - st.i_ref_prev.q) * cfg.inv_t_s,
+        );
+        st.i_ref_dot.d += alpha * (raw.d - st.i_ref_dot.d);
+        st.i_ref_dot.q += alpha * (raw.q - st.i_ref_dot.q);
+    }
+    st.i_ref_prev = st.i_ref;
+    CurrentInput {
+        i,
+        i_ref: st.i_ref,
+        i_ref_dot: st.i_ref_dot,
+        omega_s,
+        omega_e,
+        psi_rd,
+    }
+}
+
+/// Stage 9: the d-priority circle, inverse Park at the angle the voltage
+/// will be applied at, SVM → duties and the realized voltage (V, in the
+/// frame), which the state keeps.
+#[inline(always)]
+fn limit_and_modulate(
+    cfg: &DriveConfig,
+    st: &mut DriveState,
+    s: &Sensed,
+    f: &Feedback,
+    v_ref: Dq,
+) -> (Dq, [f32; 3]) {
+    let (v_lim, limited) = match cfg.v_limit_per_u_dc {
+        Some(k) => limit_d_priority(v_ref, k * s.u_dc),
+        None => (v_ref, false),
+    };
+    let rot_out = f
+        .rot
+        .advanced(st.flux.theta_s, cfg.advance * st.flux.omega_s);
+    let svm = cfg.svm.modulate(inverse_park(v_lim, rot_out), s.u_dc);
+    let v_realized = park(svm.v_realized, rot_out);
+    st.v_applied = v_realized;
+    st.v_saturated = svm.saturated || limited;
+    (v_realized, svm.duties)
+}
+
+/// Stage 10: the flux model (5) and slip angle (7)–(8) advance, the end of
+/// magnetizing, and the output check.
+#[inline(always)]
+pub(super) fn advance(
+    cfg: &DriveConfig,
+    st: &mut DriveState,
+    f: &Feedback,
+    out: &CurrentOutput,
+    duties: [f32; 3],
+) -> Result<PwmCommand, Trip> {
+    cfg.flux.advance(&mut st.flux, f.i_dq.d);
+    if st.mode == Mode::Magnetizing
+        && st.flux.psi_rd >= cfg.psi_ready
+        && let Some(target) = st.target
+    {
+        st.enter_control(target, cfg.rad_per_count);
+    }
+    let d = duties;
+    if !(d[0].is_finite() && d[1].is_finite() && d[2].is_finite() && st.flux.psi_rd.is_finite()) {
+        return Err(Trip::new(FaultKind::NonFiniteOutput, f32::NAN, 0.0));
+    }
+    let rec = &mut st.rec;
+    rec.i_dq_ref = st.i_ref;
+    rec.u_dq_ref = out.v_ref;
+    rec.duties = d;
+    rec.s_dq = out.s;
+    Ok(PwmCommand::On(d))
+}
+
+/// Limits `v` to the circle of radius `v_max` (V) with d-axis priority: v_d
+/// keeps up to the whole radius, v_q gets what is left. Returns the limited
+/// voltage and whether it was limited. NaN passes through.
+#[inline(always)]
+pub(super) fn limit_d_priority(v: Dq, v_max: f32) -> (Dq, bool) {
+    let v_max2 = v_max * v_max;
+    if v.d * v.d + v.q * v.q <= v_max2 {
+        return (v, false);
+    }
+    let d = math::clamp_sym(v.d, v_max);
+    let q_max = math::sqrt(math::max(v_max2 - d * d, 0.0));
+    (Dq::new(d, math::clamp_sym(v.q, q_max)), true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f32, b: f32) -> bool {
+        (a - b).abs() <= 1e-5 * b.abs().max(1.0)
+    }
+
+    #[test]
+    fn inside_the_circle_the_voltage_passes_unchanged() {
+        let v = Dq::new(30.0, 40.0);
+        assert_eq!(limit_d_priority(v, 50.0), (v, false), "on the circle");
+        assert_eq!(limit_d_priority(v, 60.0), (v, false));
+        let v = Dq::new(-300.0, 1.0);
+        assert_eq!(limit_d_priority(v, 310.0), (v, false));
+    }
+
+    #[test]
+    fn the_d_axis_keeps_its_voltage_and_q_gets_what_is_left() {
+        // |v| = 500 V against a 311.77 V circle (540 V/√3): v_d = 100 V
+        // stays, v_q = √(311.77² − 100²) = 295.30 V.
+        let r = 540.0 / 3f32.sqrt();
+        let (v, lim) = limit_d_priority(Dq::new(100.0, 489.9), r);
+        assert!(lim);
+        assert_eq!(v.d, 100.0);
+        assert!(close(v.q, 295.2965), "{}", v.q);
+        assert!(close(v.d.hypot(v.q), r));
+        // The sign of v_q is kept.
+        let (v, _) = limit_d_priority(Dq::new(-100.0, -489.9), r);
+        assert_eq!(v.d, -100.0);
+        assert!(close(v.q, -295.2965), "{}", v.q);
+        // Inside the circle in q but not in total: q is cut to 240 V.
+        let (v, lim) = limit_d_priority(Dq::new(180.0, 250.0), 300.0);
+        assert!(lim);
+        assert_eq!(v.d, 180.0);
+        assert!(close(v.q, 240.0), "{}", v.q);
+    }
+
+    #[test]
+    fn a_d_request_beyond_the_radius_takes_all_of_it() {
+        let (v, lim) = limit_d_priority(Dq::new(400.0, 50.0), 300.0);
+        assert!(lim);
+        assert_eq!((v.d, v.q), (300.0, 0.0));
+        let (v, _) = limit_d_priority(Dq::new(-400.0, -50.0), 300.0);
+        assert_eq!(v.d, -300.0);
+        assert!(v.q.abs() == 0.0);
+    }
+
+    #[test]
+    fn nan_passes_through_the_limit() {
+        let (v, _) = limit_d_priority(Dq::new(f32::NAN, 1.0), 300.0);
+        assert!(v.d.is_nan());
+    }
+}

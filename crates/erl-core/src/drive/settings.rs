@@ -1,0 +1,433 @@
+//! The drive's settings in physical units, their validation, and the build
+//! into a [`DriveConfig`].
+
+use super::config::{CurrentCtl, DriveConfig, SpeedCtl};
+use crate::current::{CurrentPredictor, CurrentSmcSettings};
+use crate::error::{ParamError, Within, positive, require};
+use crate::fault::FaultLimits;
+use crate::irfoc::FluxModelSettings;
+use crate::math;
+use crate::motor::MotorParams;
+use crate::observer::ObserverSettings;
+use crate::pi::{CurrentPiSettings, SpeedPiSettings};
+use crate::position::PositionSmcSettings;
+use crate::reaching::ReachingLawSettings;
+use crate::speed::SpeedSmcSettings;
+use crate::svm::SvmSettings;
+
+/// The computation delay between a sample and the voltage it produces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum ComputationDelay {
+    /// The voltage is applied from the sample instant (ideal, continuous-like).
+    None,
+    /// The voltage is applied one period later (a real digital drive); the
+    /// current is predicted over the delay and the angle advanced by 1.5 T_s.
+    OnePeriod,
+}
+
+/// Where f₁ = T_L/J in (25) and (41) comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum LoadCompensation {
+    /// f₁ = 0: the load is left to the switching and feedback terms.
+    None,
+    /// f₁ = T̂_L/J from the mechanical observer (the default).
+    Observer,
+    /// f₁ = T_L/J from a measured load torque (the paper's known-load setting).
+    Measured,
+}
+
+/// Where the speed used by the controllers comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum SpeedSource {
+    /// The mechanical observer on the encoder position (the default).
+    Observer,
+    /// A speed measurement in [`Measurements::speed`](super::Measurements::speed) (a tachometer, or the
+    /// exact speed in the paper's ideal setting).
+    Sensor,
+}
+
+/// How many phase currents are measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum CurrentSensing {
+    /// Three shunts: the sum check is active.
+    ThreePhase,
+    /// Phases a and b; c is −a − b and its reading is ignored.
+    TwoPhase,
+}
+
+/// The feed-forward of the reference derivatives di*/dt in (32)–(33).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum ReferenceDerivative {
+    /// di*/dt = 0 in the equivalent control.
+    Off,
+    /// The finite difference of the references, low-pass filtered with the
+    /// time constant `tau` (s, 0 for none).
+    Filtered {
+        /// Filter time constant (s).
+        tau: f32,
+    },
+}
+
+/// The speed controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum SpeedLaw {
+    /// The sliding-mode controller (17)–(25).
+    SlidingMode,
+    /// The reference PI.
+    Pi(SpeedPiSettings),
+}
+
+/// The current controllers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum CurrentLaw {
+    /// The sliding-mode controllers (26)–(35).
+    SlidingMode,
+    /// The reference PIs with decoupling.
+    Pi(CurrentPiSettings),
+}
+
+/// How the current controllers' voltage reference is limited before the
+/// modulator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum VoltageLimit {
+    /// Only the modulator's angle-keeping overmodulation: d and q shrink
+    /// together when the reference leaves the hexagon.
+    Hexagon,
+    /// First a circle of `fraction` × the linear limit V_dc/√3 with d-axis
+    /// priority: v_d keeps up to the whole radius, v_q gets what is left. The
+    /// flux-producing current stays controlled when the q axis asks too
+    /// much (a detuned, over-excited machine at speed, a switching term
+    /// at k/δ₀).
+    DPriority {
+        /// Radius as a fraction of the linear limit, in (0, 1.155].
+        fraction: f32,
+    },
+}
+
+/// The closed-loop mode the drive runs once magnetized.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum ControlMode {
+    /// Speed control (section 3.2).
+    Speed,
+    /// Position control (section 3.4).
+    Position,
+}
+
+/// All settings of the drive, in physical units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct DriveSettings {
+    /// What the controller believes about the motor.
+    pub motor: MotorParams,
+    /// Current-loop (PWM) period T_s (s).
+    pub t_s: f32,
+    /// The speed or position loop runs every this many current steps (≥ 1).
+    pub outer_decimation: u32,
+    /// Computation delay model.
+    pub delay: ComputationDelay,
+    /// Which speed controller runs (the SMC, or the reference PI).
+    pub speed_law: SpeedLaw,
+    /// Which current controllers run.
+    pub current_law: CurrentLaw,
+    /// Speed controller.
+    pub speed: SpeedSmcSettings,
+    /// Position controller.
+    pub position: PositionSmcSettings,
+    /// Current controllers in speed mode and while magnetizing.
+    pub current_speed: CurrentSmcSettings,
+    /// Current controllers in position mode.
+    pub current_position: CurrentSmcSettings,
+    /// di*/dt feed-forward in the equivalent control.
+    pub reference_derivative: ReferenceDerivative,
+    /// Mechanical observer.
+    pub observer: ObserverSettings,
+    /// Source of f₁.
+    pub load: LoadCompensation,
+    /// Source of the speed.
+    pub speed_source: SpeedSource,
+    /// Rotor-flux model.
+    pub flux: FluxModelSettings,
+    /// Modulator.
+    pub svm: SvmSettings,
+    /// Voltage limit before the modulator.
+    pub voltage_limit: VoltageLimit,
+    /// Encoder counts per mechanical revolution (lines × 4 for quadrature).
+    pub encoder_counts_per_rev: u32,
+    /// Current sensing.
+    pub sensing: CurrentSensing,
+    /// Fault thresholds.
+    pub limits: FaultLimits,
+    /// Samples averaged for the current offsets (PWM off).
+    pub calibration_samples: u32,
+    /// Magnetizing ends when ψ̂_rd reaches this fraction of ψ_r* (0, 1).
+    pub magnetized_fraction: f32,
+}
+
+impl DriveSettings {
+    /// The paper's controllers (section 4) as a digital drive at `t_s`
+    /// (5 kHz: 200 µs) with one-period delay, the load observer, a 10 000-count
+    /// encoder and three shunts.
+    pub const fn paper(t_s: f32) -> Self {
+        Self {
+            motor: MotorParams::PAPER,
+            t_s,
+            outer_decimation: 1,
+            delay: ComputationDelay::OnePeriod,
+            speed_law: SpeedLaw::SlidingMode,
+            current_law: CurrentLaw::SlidingMode,
+            speed: SpeedSmcSettings::PAPER,
+            position: PositionSmcSettings::PAPER,
+            current_speed: CurrentSmcSettings::PAPER_SPEED,
+            current_position: CurrentSmcSettings::PAPER_POSITION,
+            reference_derivative: ReferenceDerivative::Off,
+            observer: ObserverSettings { bandwidth: 400.0 },
+            load: LoadCompensation::Observer,
+            speed_source: SpeedSource::Observer,
+            flux: FluxModelSettings { psi_min: 0.05 },
+            svm: SvmSettings {
+                duty_min: 0.0,
+                duty_max: 1.0,
+            },
+            voltage_limit: VoltageLimit::DPriority { fraction: 1.0 },
+            encoder_counts_per_rev: 10_000,
+            sensing: CurrentSensing::ThreePhase,
+            limits: FaultLimits::PAPER,
+            calibration_samples: 1024,
+            magnetized_fraction: 0.98,
+        }
+    }
+
+    /// The drive that ships: the paper's motor and controllers retuned for a
+    /// sampled current loop at `t_s` with one period of computation delay
+    /// (the firmware's default, host-sim's `speed-steps`, the benches).
+    ///
+    /// Against [`DriveSettings::paper`]: k_Ω = −1000 1/s (−5000 doubles the
+    /// torque ripple at 5 kHz); boundary layers (36) ε = 1 rad/s (speed),
+    /// 5 rad/s (position), 1.5/4 A (d/q in speed mode) and 3/3 A (position
+    /// mode); the current loops' α = 0.05 1/A², which moves the ERL's
+    /// transition from k/δ₀ to k to |S| = 2–6 A, beyond the 3.2 A that one
+    /// full-voltage period moves the current; k_id = 150 V (the paper's
+    /// 30 V is below the d-axis disturbance of a detuned flux).
+    pub const fn digital(t_s: f32) -> Self {
+        const fn current(k: f32, epsilon: f32) -> ReachingLawSettings {
+            ReachingLawSettings::erl(k, 0.01, 0.05, 2).with_boundary_layer(epsilon)
+        }
+        let paper = Self::paper(t_s);
+        Self {
+            speed: SpeedSmcSettings {
+                k_omega: -1000.0,
+                reaching: paper.speed.reaching.with_boundary_layer(1.0),
+                ..paper.speed
+            },
+            position: PositionSmcSettings {
+                reaching: paper.position.reaching.with_boundary_layer(5.0),
+                ..paper.position
+            },
+            current_speed: CurrentSmcSettings {
+                reaching_d: current(150.0, 1.5),
+                reaching_q: current(250.0, 4.0),
+            },
+            current_position: CurrentSmcSettings {
+                reaching_d: current(150.0, 3.0),
+                reaching_q: current(150.0, 3.0),
+            },
+            ..paper
+        }
+    }
+
+    /// Validates everything and builds the runtime configuration. The error
+    /// names the parameter by its path, e.g. `speed.reaching.delta0`.
+    pub fn try_build(&self) -> Result<DriveConfig, ParamError> {
+        let t_s = require(
+            "t_s",
+            self.t_s,
+            self.t_s >= 1.0e-6 && self.t_s <= 0.01,
+            "in [1e-6, 0.01] s",
+        )?;
+        if self.outer_decimation == 0 || self.outer_decimation > 1000 {
+            return Err(ParamError::new(
+                "outer_decimation",
+                self.outer_decimation as f32,
+                "an integer in 1..=1000",
+            ));
+        }
+        let motor = self.motor.try_build().within("motor")?;
+        let t_outer = t_s * self.outer_decimation as f32;
+        // Every section is validated, also those of the law not chosen, so a
+        // bad value is named whichever law runs.
+        let speed_smc = self.speed.try_build(&motor, t_outer).within("speed")?;
+        let position = self.position.try_build(&motor).within("position")?;
+        let speed = match self.speed_law {
+            SpeedLaw::SlidingMode => SpeedCtl::Smc(speed_smc),
+            SpeedLaw::Pi(p) => SpeedCtl::Pi(p.try_build(&motor, t_outer).within("speed_pi")?),
+        };
+        let current_pi = match self.current_law {
+            CurrentLaw::SlidingMode => None,
+            CurrentLaw::Pi(p) => Some(p.try_build(&motor, t_s).within("current_pi")?),
+        };
+        let current_speed = self
+            .current_speed
+            .try_build(&motor)
+            .within("current_speed")?;
+        let current_position = self
+            .current_position
+            .try_build(&motor)
+            .within("current_position")?;
+        let current = match current_pi {
+            None => CurrentCtl::Smc {
+                speed: current_speed,
+                position: current_position,
+            },
+            Some(pi) => CurrentCtl::Pi(pi),
+        };
+        let ref_dot = match self.reference_derivative {
+            ReferenceDerivative::Off => None,
+            ReferenceDerivative::Filtered { tau } => {
+                let tau = require("tau", tau, tau >= 0.0, "finite and >= 0 s")
+                    .within("reference_derivative")?;
+                Some(t_s / (tau + t_s))
+            }
+        };
+        let observer = self.observer.try_build(&motor, t_s).within("observer")?;
+        let flux = self.flux.try_build(&motor, t_s).within("flux")?;
+        let svm = self.svm.try_build().within("svm")?;
+        let v_limit_per_u_dc = match self.voltage_limit {
+            VoltageLimit::Hexagon => None,
+            VoltageLimit::DPriority { fraction } => {
+                let f = require(
+                    "fraction",
+                    fraction,
+                    fraction > 0.0 && fraction <= 1.155,
+                    "in (0, 1.155]",
+                )
+                .within("voltage_limit")?;
+                Some(f * svm.linear_limit(1.0))
+            }
+        };
+        let cpr = self.encoder_counts_per_rev;
+        if !(4..=(1 << 30)).contains(&cpr) {
+            return Err(ParamError::new(
+                "encoder_counts_per_rev",
+                cpr as f32,
+                "an integer in 4..=2^30",
+            ));
+        }
+        let limits = validate_limits(&self.limits).within("limits")?;
+        if self.calibration_samples == 0 || self.calibration_samples > 1 << 20 {
+            return Err(ParamError::new(
+                "calibration_samples",
+                self.calibration_samples as f32,
+                "an integer in 1..=2^20",
+            ));
+        }
+        let magnetized_fraction = require(
+            "magnetized_fraction",
+            self.magnetized_fraction,
+            self.magnetized_fraction > 0.0 && self.magnetized_fraction < 1.0,
+            "in (0, 1)",
+        )?;
+        let rad_per_count = math::TAU / cpr as f32;
+        // An increment beyond twice the overspeed limit in one period is
+        // physically impossible; at least 2 counts for coarse encoders.
+        let jump = 2.0 * limits.omega_max * t_s / rad_per_count;
+        let max_counts_per_step = if jump < 2.0 { 2 } else { jump as i32 };
+        // The electrical counter advances by n_p·Δ per step and is wrapped
+        // once: that needs n_p·Δ_max < counts per revolution.
+        if (self.motor.n_p as i64) * (max_counts_per_step as i64) >= cpr as i64 {
+            return Err(ParamError::new(
+                "encoder_counts_per_rev",
+                cpr as f32,
+                "above n_p * 2 * omega_max * t_s / (2 pi / counts): too coarse for the speed limit",
+            ));
+        }
+        Ok(DriveConfig {
+            settings: *self,
+            motor,
+            t_s,
+            t_s_ns: (t_s as f64 * 1e9 + 0.5) as u64,
+            outer_decimation: self.outer_decimation,
+            speed,
+            position,
+            current,
+            ref_dot_alpha: ref_dot,
+            inv_t_s: 1.0 / t_s,
+            observer,
+            flux,
+            svm,
+            v_limit_per_u_dc,
+            predictor: match self.delay {
+                ComputationDelay::None => None,
+                ComputationDelay::OnePeriod => Some(CurrentPredictor::new(&motor, t_s)),
+            },
+            advance: match self.delay {
+                ComputationDelay::None => 0.5 * t_s,
+                ComputationDelay::OnePeriod => 1.5 * t_s,
+            },
+            load: self.load,
+            speed_source: self.speed_source,
+            rad_per_count,
+            max_counts_per_step,
+            cpr: cpr as i32,
+            n_p: self.motor.n_p as i32,
+            sensing: self.sensing,
+            limits,
+            sample_age_max_ns: (limits.sample_age_max as f64 * t_s as f64 * 1e9 + 0.5) as u64,
+            step_interval_max_ns: (limits.step_interval_max as f64 * t_s as f64 * 1e9 + 0.5) as u64,
+            phase_open_periods_max: (0.25 / t_s) as u32,
+            calibration_samples: self.calibration_samples,
+            inv_calibration_samples: 1.0 / self.calibration_samples as f32,
+            psi_ready: magnetized_fraction * motor.params.psi_r_ref,
+        })
+    }
+}
+
+fn validate_limits(l: &FaultLimits) -> Result<FaultLimits, ParamError> {
+    positive("i_phase_max", l.i_phase_max)?;
+    require(
+        "i_sense_full_scale",
+        l.i_sense_full_scale,
+        l.i_sense_full_scale > l.i_phase_max,
+        "above i_phase_max",
+    )?;
+    positive("i_sum_max", l.i_sum_max)?;
+    positive("i_offset_max", l.i_offset_max)?;
+    positive("u_dc_max", l.u_dc_max)?;
+    require(
+        "u_dc_min",
+        l.u_dc_min,
+        l.u_dc_min > 0.0 && l.u_dc_min < l.u_dc_max,
+        "in (0, u_dc_max)",
+    )?;
+    positive("omega_max", l.omega_max)?;
+    positive("encoder_timeout", l.encoder_timeout)?;
+    require(
+        "sample_age_max",
+        l.sample_age_max,
+        l.sample_age_max > 0.0 && l.sample_age_max < 1.0,
+        "in (0, 1) sample periods",
+    )?;
+    require(
+        "step_interval_max",
+        l.step_interval_max,
+        l.step_interval_max > 1.0 && l.step_interval_max <= 10.0,
+        "in (1, 10] sample periods",
+    )?;
+    positive("temperature_max", l.temperature_max)?;
+    positive("magnetizing_timeout", l.magnetizing_timeout)?;
+    require(
+        "phase_open_current",
+        l.phase_open_current,
+        l.phase_open_current > 0.0 && l.phase_open_current < l.i_phase_max,
+        "in (0, i_phase_max)",
+    )?;
+    Ok(*l)
+}
