@@ -204,6 +204,64 @@ mod tests {
     use crate::motor::MotorParams;
 
     #[test]
+    fn the_prediction_is_one_euler_step_of_the_stator_equations() {
+        // Computed here in f64 from the raw parameters.
+        let p = MotorParams::PAPER;
+        let (r_s, r_r, l_s, l_r, l_m) = (
+            p.r_s as f64,
+            p.r_r as f64,
+            p.l_s as f64,
+            p.l_r as f64,
+            p.l_m as f64,
+        );
+        let sigma_l_s = (1.0 - l_m * l_m / (l_s * l_r)) * l_s;
+        let r_eq = r_s + r_r * l_m * l_m / (l_r * l_r);
+        let rr_lm_lr2 = r_r * l_m / (l_r * l_r);
+        let lm_lr = l_m / l_r;
+        let m = p.try_build().unwrap();
+        for (t_s, i, v, w_s, w_e, psi) in [
+            (2e-4, (6.0, 3.0), (20.0, 150.0), 210.0, 200.0, 0.98),
+            (1e-4, (-2.0, 7.0), (-90.0, -30.0), -50.0, -60.0, 0.5),
+            (2e-4, (1.0, -4.0), (0.0, 0.0), 0.0, 0.0, 0.0),
+        ] {
+            let pr = CurrentPredictor::new(&m, t_s as f32);
+            let got = pr.predict(
+                Dq::new(i.0 as f32, i.1 as f32),
+                Dq::new(v.0 as f32, v.1 as f32),
+                w_s as f32,
+                w_e as f32,
+                psi as f32,
+            );
+            let di_d = v.0 - r_eq * i.0 + sigma_l_s * w_s * i.1 + rr_lm_lr2 * psi;
+            let di_q = v.1 - r_eq * i.1 - sigma_l_s * w_s * i.0 - lm_lr * w_e * psi;
+            let h = t_s / sigma_l_s;
+            // Compare the increments, so that every term counts.
+            let (inc_d, inc_q) = (h * di_d, h * di_q);
+            let (got_d, got_q) = (got.d as f64 - i.0, got.q as f64 - i.1);
+            assert!(
+                (got_d - inc_d).abs() < 1e-5 * inc_d.abs() + 1e-6,
+                "{got_d} vs {inc_d}"
+            );
+            assert!(
+                (got_q - inc_q).abs() < 1e-5 * inc_q.abs() + 1e-6,
+                "{got_q} vs {inc_q}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_prediction_of_the_first_case_by_hand() {
+        // σL_s = 0.019412 H, R_eq = 3.4699 Ω, R_r L_m/L_r² = 10.187 Ω/H,
+        // L_m/L_r = 0.94118: at 6 A, 3 A, 20 V, 150 V, ω_s = 210, ω = 200,
+        // ψ = 0.98 Wb the currents move by +0.22041 and −0.71440 A in 200 µs.
+        let m = MotorParams::PAPER.try_build().unwrap();
+        let pr = CurrentPredictor::new(&m, 2e-4);
+        let i = pr.predict(Dq::new(6.0, 3.0), Dq::new(20.0, 150.0), 210.0, 200.0, 0.98);
+        assert!((i.d - (6.0 + 0.22041)).abs() < 2e-5, "{}", i.d);
+        assert!((i.q - (3.0 - 0.71440)).abs() < 2e-5, "{}", i.q);
+    }
+
+    #[test]
     fn steady_state_voltage_matches_the_flux_frame_equations() {
         // On the surfaces, v_sq = R_s i_sq + ω_s(σL_s i_sd + (L_m/L_r)ψ_rd),
         // v_sd = R_s i_sd − ω_s σL_s i_sq at ψ_rd = L_m i_sd (steady flux).

@@ -197,6 +197,46 @@ mod tests {
     }
 
     #[test]
+    fn overmodulation_keeps_the_angle_and_reaches_the_hexagon() {
+        let svm = Svm::default();
+        // Along β (30° from a vertex): the edge's middle, u_dc/√3 away.
+        let out = svm.modulate(AlphaBeta::new(0.0, 400.0), 540.0);
+        assert!(out.saturated);
+        assert_eq!(out.v_realized.alpha, 0.0);
+        assert!(
+            (out.v_realized.beta - 311.769).abs() < 1e-3,
+            "{:?}",
+            out.v_realized
+        );
+        // Between: 400 V at 10°, spread 400·√3·cos(20°) = 651.04 V against
+        // the 540 V window: scaled by 0.8294 to 331.78 V, same angle.
+        let th = 10f32.to_radians();
+        let out = svm.modulate(AlphaBeta::new(400.0 * th.cos(), 400.0 * th.sin()), 540.0);
+        let r = out.v_realized.alpha.hypot(out.v_realized.beta);
+        assert!((r - 331.778).abs() < 2e-3, "{r}");
+        assert!((out.v_realized.beta.atan2(out.v_realized.alpha) - th).abs() < 1e-6);
+        let back = realized_from_duties(out.duties, 540.0);
+        assert!((back.alpha - out.v_realized.alpha).abs() < 1e-3);
+        assert!((back.beta - out.v_realized.beta).abs() < 1e-3);
+    }
+
+    #[test]
+    fn an_absurd_reference_still_gives_the_vertex() {
+        // |v| beyond 1e30 V is first reduced to its direction.
+        let svm = Svm::default();
+        for v in [AlphaBeta::new(3.0e36, 0.0), AlphaBeta::new(-3.0e36, 0.0)] {
+            let out = svm.modulate(v, 540.0);
+            assert!(out.saturated);
+            assert!((out.v_realized.alpha - v.alpha.signum() * 360.0).abs() < 1e-3);
+            assert_eq!(out.v_realized.beta, 0.0);
+        }
+        let out = svm.modulate(AlphaBeta::new(2.0e36, 2.0e36 * 3f32.sqrt()), 540.0);
+        assert_eq!(out.duties, [1.0, 1.0, 0.0], "the vertex at 60°");
+        assert!((out.v_realized.alpha - 180.0).abs() < 1e-3);
+        assert!((out.v_realized.beta - 311.769).abs() < 1e-3);
+    }
+
+    #[test]
     fn narrow_window_shrinks_the_hexagon() {
         let svm = SvmSettings {
             duty_min: 0.05,
