@@ -236,6 +236,134 @@ mod tests {
         assert!(st.x < 0.0);
     }
 
+    fn close(a: f32, b: f32, rel: f32) -> bool {
+        (a - b).abs() <= rel * b.abs()
+    }
+
+    #[test]
+    fn speed_pi_gains_place_the_poles() {
+        // b = K_t/J = 2.79529/0.0154 = 181.513 (rad/s²)/A; ω_n = 60 rad/s,
+        // ζ = 1: k_p = 2ζω_n/b = 0.661111 A·s/rad, k_i·T = ω_n²/b·T =
+        // 3.96667e-3 A/(rad/s) per step at 200 µs.
+        let m = MotorParams::PAPER.try_build().unwrap();
+        let pi = SpeedPiSettings::default().try_build(&m, 2e-4).unwrap();
+        let mut st = SpeedPiState::default();
+        let i = speed_step(&pi, &mut st, 99.0, 100.0);
+        assert!(close(i, 0.661111, 1e-5), "{i}");
+        assert!(close(st.x, 3.96667e-3, 1e-5), "{}", st.x);
+        let i = speed_step(&pi, &mut st, 101.0, 100.0);
+        assert!(close(i, -0.661111 + 3.96667e-3, 1e-5), "{i}");
+        assert!(st.x.abs() < 1e-9, "{}", st.x);
+        // f₁ = b (rad/s²) is 1 A of feed-forward.
+        let x = SpeedInput {
+            omega: 100.0,
+            omega_ref: 100.0,
+            omega_ref_dot: 0.0,
+            f1: 181.5126,
+        };
+        assert!(close(
+            pi.output(&SpeedPiState::default(), &x).i_sq_ref,
+            1.0,
+            1e-5
+        ));
+    }
+
+    #[test]
+    fn speed_pi_unwinds_only_out_of_the_limit() {
+        let m = MotorParams::PAPER.try_build().unwrap();
+        let pi = SpeedPiSettings::default().try_build(&m, 2e-4).unwrap();
+        // At the +7 A limit with the error still positive: hold.
+        let mut st = SpeedPiState {
+            x: 8.0,
+            limited: false,
+        };
+        assert_eq!(speed_step(&pi, &mut st, 99.0, 100.0), 7.0);
+        assert!(st.limited);
+        assert_eq!(st.x, 8.0);
+        // At the limit with the error reversed: integrate back.
+        assert_eq!(speed_step(&pi, &mut st, 100.5, 100.0), 7.0);
+        assert!(close(st.x, 8.0 - 0.5 * 3.96667e-3, 1e-6), "{}", st.x);
+        // The same at −7 A.
+        let mut st = SpeedPiState {
+            x: -8.0,
+            limited: false,
+        };
+        assert_eq!(speed_step(&pi, &mut st, 101.0, 100.0), -7.0);
+        assert_eq!(st.x, -8.0);
+        speed_step(&pi, &mut st, 99.5, 100.0);
+        assert!(close(st.x, -8.0 + 0.5 * 3.96667e-3, 1e-6), "{}", st.x);
+    }
+
+    #[test]
+    fn current_pi_output_and_update_by_hand() {
+        // k_p = α_c σL_s = 1250·0.0194118 = 24.2647 V/A, k_i·T = α_c R_eq T
+        // = 1250·3.46990·2e-4 = 0.867474 V/A. At i = (6, 3) A, i* = (7, 1) A,
+        // ω_s = 210, ω = 200 rad/s, ψ = 0.98 Wb: feed-forward (−22.2125,
+        // 208.9294) V, output (2.05218, 160.4) V.
+        let m = MotorParams::PAPER.try_build().unwrap();
+        let pi = CurrentPiSettings::default().try_build(&m, 2e-4).unwrap();
+        let x = CurrentInput {
+            i: Dq::new(6.0, 3.0),
+            i_ref: Dq::new(7.0, 1.0),
+            i_ref_dot: Dq::new(1e3, 1e3),
+            omega_s: 210.0,
+            omega_e: 200.0,
+            psi_rd: 0.98,
+        };
+        let mut st = CurrentPiState::default();
+        let out = pi.output(&st, &x);
+        assert!(close(out.v_ref.d, 2.05218, 1e-4), "{}", out.v_ref.d);
+        assert!(close(out.v_ref.q, 160.4, 1e-5), "{}", out.v_ref.q);
+        assert_eq!(out.s, Dq::new(1.0, -2.0));
+        // Realized 10 V less in d and 5 V more in q: back-calculation.
+        let v_realized = Dq::new(out.v_ref.d - 10.0, out.v_ref.q + 5.0);
+        pi.update(
+            &mut st,
+            &x,
+            &CurrentRealized {
+                v_ref: out.v_ref,
+                v_realized,
+            },
+        );
+        assert!(close(st.x.d, 0.509970, 1e-4), "{}", st.x.d);
+        assert!(close(st.x.q, -1.556196, 1e-5), "{}", st.x.q);
+        // The integral adds to the next output one for one.
+        let next = pi.output(&st, &x);
+        assert!(close(next.v_ref.d, 2.05218 + 0.509970, 1e-4));
+        assert!(close(next.v_ref.q, 160.4 - 1.556196, 1e-5));
+    }
+
+    #[test]
+    fn the_bandwidth_bounds_are_inclusive() {
+        let m = MotorParams::PAPER.try_build().unwrap();
+        // 2⁻¹² s: the products below are exact.
+        let t_s = 1.0 / 4096.0;
+        let s = SpeedPiSettings {
+            omega_n: 0.2 * 4096.0,
+            ..Default::default()
+        };
+        assert!(s.try_build(&m, t_s).is_ok());
+        let s = SpeedPiSettings {
+            omega_n: 0.2001 * 4096.0,
+            ..Default::default()
+        };
+        assert_eq!(s.try_build(&m, t_s).unwrap_err().name(), "omega_n");
+        let s = SpeedPiSettings {
+            omega_n: 0.0,
+            ..Default::default()
+        };
+        assert_eq!(s.try_build(&m, t_s).unwrap_err().name(), "omega_n");
+        assert!(
+            CurrentPiSettings { bandwidth: 2048.0 }
+                .try_build(&m, t_s)
+                .is_ok()
+        );
+        let e = CurrentPiSettings { bandwidth: 2048.5 }.try_build(&m, t_s);
+        assert_eq!(e.unwrap_err().name(), "bandwidth");
+        let e = CurrentPiSettings { bandwidth: 0.0 }.try_build(&m, t_s);
+        assert_eq!(e.unwrap_err().name(), "bandwidth");
+    }
+
     #[test]
     fn current_pi_back_calculation_stops_windup() {
         let m = MotorParams::PAPER.try_build().unwrap();

@@ -250,6 +250,17 @@ mod tests {
     }
 
     #[test]
+    fn the_window_bounds() {
+        let ok = |duty_min, duty_max| SvmSettings { duty_min, duty_max }.try_build().is_ok();
+        assert!(ok(0.0, 1.0));
+        assert!(ok(0.4999, 0.5001));
+        assert!(!ok(0.5, 0.9), "duty_min = 0.5 is refused");
+        assert!(!ok(0.1, 0.5), "duty_max = 0.5 is refused");
+        assert!(!ok(-1e-6, 1.0));
+        assert!(!ok(0.0, 1.000001));
+    }
+
+    #[test]
     fn window_is_validated() {
         let e = SvmSettings {
             duty_min: 0.6,
