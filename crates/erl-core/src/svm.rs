@@ -250,6 +250,47 @@ mod tests {
     }
 
     #[test]
+    fn the_vertex_itself_is_still_linear() {
+        // 360 V along α spreads the phases over exactly the 540 V window.
+        let svm = Svm::default();
+        let out = svm.modulate(AlphaBeta::new(360.0, 0.0), 540.0);
+        assert!(!out.saturated);
+        assert_eq!(out.v_realized, AlphaBeta::new(360.0, 0.0));
+        assert_eq!(out.duties, [1.0, 0.0, 0.0]);
+        assert!(svm.modulate(AlphaBeta::new(360.01, 0.0), 540.0).saturated);
+    }
+
+    #[test]
+    fn no_bus_no_voltage() {
+        // At and below U_DC_MIN the legs sit at the centre and nothing is
+        // realized.
+        let svm = Svm::default();
+        for u_dc in [U_DC_MIN, 0.0, -5.0, f32::NAN] {
+            let out = svm.modulate(AlphaBeta::new(1e-3, 0.0), u_dc);
+            assert_eq!(out.duties, [0.5; 3], "u_dc = {u_dc}");
+            assert_eq!(out.v_realized, AlphaBeta::default());
+            assert!(out.saturated);
+        }
+        assert!(
+            !svm.modulate(AlphaBeta::new(1e-4, 0.0), 2.0 * U_DC_MIN)
+                .saturated
+        );
+    }
+
+    #[test]
+    fn a_reference_near_the_f32_limit_does_not_overflow() {
+        // Unscaled, the phase voltages of this vector would overflow to ∞.
+        let svm = Svm::default();
+        let out = svm.modulate(AlphaBeta::new(3.0e38, 3.0e38), 540.0);
+        assert!(out.saturated);
+        assert!(out.duties.iter().all(|d| d.is_finite()), "{:?}", out.duties);
+        let v = out.v_realized;
+        assert!((v.beta.atan2(v.alpha) - core::f32::consts::FRAC_PI_4).abs() < 1e-6);
+        let r = v.alpha.hypot(v.beta);
+        assert!(r > 311.76 && r < 360.0, "{r}");
+    }
+
+    #[test]
     fn the_window_bounds() {
         let ok = |duty_min, duty_max| SvmSettings { duty_min, duty_max }.try_build().is_ok();
         assert!(ok(0.0, 1.0));
