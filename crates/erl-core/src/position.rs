@@ -170,6 +170,7 @@ mod tests {
         );
         assert_eq!(out.i_sq_ref, 7.0);
         assert!(out.s < 0.0 && out.limited);
+        assert_eq!(c.lambda(), 13.85);
     }
 
     #[test]

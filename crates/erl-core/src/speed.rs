@@ -221,6 +221,7 @@ mod tests {
         };
         let i = step(&c, &mut st, &x, false);
         assert_eq!(i, 7.0);
+        assert_eq!(c.i_sq_max(), 7.0);
         assert!(st.limited);
         assert_eq!(st.z, 0.0);
     }
