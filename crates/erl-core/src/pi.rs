@@ -266,6 +266,15 @@ mod tests {
             1.0,
             1e-5
         ));
+        // ζ = 0.5 halves k_p (0.330556) and leaves k_i.
+        let s = SpeedPiSettings {
+            zeta: 0.5,
+            ..Default::default()
+        };
+        let pi = s.try_build(&m, 2e-4).unwrap();
+        let mut st = SpeedPiState::default();
+        assert!(close(speed_step(&pi, &mut st, 99.0, 100.0), 0.330556, 1e-5));
+        assert!(close(st.x, 3.96667e-3, 1e-5), "{}", st.x);
     }
 
     #[test]
