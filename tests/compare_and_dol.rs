@@ -69,7 +69,7 @@ fn erl_chatters_less_than_conventional_smc_at_the_same_reaching_time() {
 fn with_the_same_k_the_erl_is_no_better() {
     // What is true with equal gains: the ERL reaches no later, and its
     // chattering is within 10 % of conventional SMC's (it is not lower: the
-    // gain near the surface is the same k). README, "Results".
+    // gain near the surface is the same k). docs/results.md.
     let set = [("compare.conventional_gain", "\"same-k\"")];
     let a = variant("compare-smc", &set, Variant::SmcSat);
     let b = variant("compare-smc", &set, Variant::ErlSat);

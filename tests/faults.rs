@@ -2,7 +2,7 @@
 //! injected fault is detected within its bound, the inverter goes off, the
 //! fault latches, a restart is refused, clearing is refused while a visible
 //! cause is present, and the drive clears and restarts once the cause is
-//! removed. The README shows the same table.
+//! removed. docs/faults.md shows the same table.
 
 #[test]
 fn every_injected_fault_is_detected_safe_latched_and_cleared() {

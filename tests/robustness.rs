@@ -57,7 +57,7 @@ fn rr_step_in_position_mode() {
     // The first move (before the step) is clean; after the R_r step the
     // detuned flux (up to +34 %) and orientation error make the -240° move
     // overshoot by 1.3 rad: the paper's "insensitive" does not hold for
-    // this digital drive (README, "Results"). The end positions still hold.
+    // this digital drive (docs/results.md). The end positions still hold.
     assert!(m.steps[0].overshoot < 0.01);
     assert!(
         m.steps[1].overshoot > 0.5 && m.steps[1].overshoot < 2.0,
@@ -147,7 +147,7 @@ fn inertia_in_position_mode() {
     // hinders its braking. With J ≥ 2J_n the braking torque (T_max − T_L)
     // cannot follow the surface λ = 13.85 and the move overshoots, by the
     // amount the kinematics predict; the paper's "insensitive" does not hold
-    // there (README, "Results").
+    // there (docs/results.md).
     let (t_max, t_l, lambda, d) = (2.7953 * 7.0, 10.0, 13.85, 2.0 * 4.1887902);
     for (name, m) in variants("robust-inertia-position") {
         assert!(m.fault.is_none(), "{name}");

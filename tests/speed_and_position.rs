@@ -1,6 +1,6 @@
 //! The paper's claims for `speed-steps` (Fig. 3) and `position-square`
 //! (Fig. 4), in the ideal setting (the paper's gains) and the digital drive.
-//! Bounds, not traces; the README lists the measured values.
+//! Bounds, not traces; docs/results.md lists the measured values.
 
 mod common;
 use common::{load, run};

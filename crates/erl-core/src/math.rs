@@ -19,7 +19,7 @@
 //!
 //! The polynomial coefficients are this project's own Lawson (iteratively
 //! reweighted least-squares) minimax fits, rounded to `f32`; the fit script is
-//! reproduced in the README ("Fast math").
+//! reproduced in docs/performance.md ("Fast math").
 
 /// π.
 pub const PI: f32 = core::f32::consts::PI;

@@ -1,4 +1,4 @@
-//! A million generated lines through the console (issue 7): random bytes,
+//! A million generated lines through the console: random bytes,
 //! near-miss requests built from the protocol's own words, and valid
 //! requests with one byte flipped, inserted or deleted. None may panic;
 //! every reply is `ok…` or `err…`; an `err` reply leaves the parameter set,

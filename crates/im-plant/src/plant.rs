@@ -13,7 +13,7 @@
 //! the paper's motor the fastest eigenvalue is the stator transient
 //! R_eq/(σL_s) = 179 1/s and the rotor turns at up to 400 rad/s electrical, so
 //! h·|λ| ≤ 0.08 at h = 200 µs: one RK4 step per PWM segment already gives
-//! relative errors around 1e-8 per period (see the README, "im-plant").
+//! relative errors around 1e-8 per period (docs/plant.md).
 
 use crate::error::{PlantParamError, check, finite, non_negative, positive};
 use crate::machine::{Currents, Fluxes, Machine, MachineParams};
