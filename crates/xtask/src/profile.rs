@@ -7,7 +7,7 @@
 //! gives each translation block's instructions, `exec` every execution of a
 //! block. Each executed instruction is then attributed, through the DWARF
 //! inline frames that `addr2line -i` reports, to the component of the step
-//! it belongs to (the function inlined into `step_inner`, with its call
+//! it belongs to (the stage inlined into `Drive::stages`, with its call
 //! line) and to the innermost function. Needs `addr2line` (GNU binutils or
 //! LLVM's) on the PATH. Functions the step calls out of line are not in the
 //! filter; the table says how many instructions it saw against the count
@@ -229,9 +229,9 @@ pub fn run(periods: u32) -> Result<(), String> {
     for (a, n) in &counts {
         total += n;
         let fr = frames.get(a).map(Vec::as_slice).unwrap_or(&[]);
-        let key = match fr.iter().position(|(f, _)| f.contains("step_inner")) {
+        let key = match fr.iter().position(|(f, _)| f.contains("Drive::stages")) {
             Some(0) => format!(
-                "step_inner itself ({})",
+                "Drive::stages itself ({})",
                 fr[0].1.split(':').next().unwrap_or("")
             ),
             Some(i) => format!("{} @ {}", fr[i - 1].0, fr[i].1),
@@ -255,7 +255,7 @@ pub fn run(periods: u32) -> Result<(), String> {
         mean
     );
     table(
-        "--- by component (the function inlined into step_inner, at its call line)",
+        "--- by component (the stage function inlined into Drive::stages, at its call line)",
         components,
         p,
         30,
