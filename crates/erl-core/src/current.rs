@@ -23,11 +23,12 @@
 //!
 //! # Delay compensation
 //! In a digital drive the voltage computed from the sample at t_k is applied
-//! over [t_{k+1}, t_{k+2}]. With [`CurrentSmc::predict`] the drive first
+//! over [t_{k+1}, t_{k+2}]. With [`CurrentPredictor`] the drive first
 //! predicts i(t_{k+1}) from the sample and the *realized* voltage being
 //! applied over [t_k, t_{k+1}] (a forward-Euler step of the equations above),
 //! and the surfaces are evaluated on the prediction.
 
+use crate::control::Controller;
 use crate::error::{ParamError, Within};
 use crate::motor::MotorModel;
 use crate::reaching::{ReachingLaw, ReachingLawSettings};
@@ -63,7 +64,6 @@ impl CurrentSmcSettings {
             d: self.reaching_d.try_build().within("reaching_d")?,
             q: self.reaching_q.try_build().within("reaching_q")?,
             sigma_l_s: motor.sigma_l_s,
-            inv_sigma_l_s: 1.0 / motor.sigma_l_s,
             r_eq: motor.r_eq,
             rr_lm_over_lr2: motor.rr_lm_over_lr2,
             lm_over_lr: motor.lm_over_lr,
@@ -77,7 +77,6 @@ pub struct CurrentSmc {
     d: ReachingLaw,
     q: ReachingLaw,
     sigma_l_s: f32,
-    inv_sigma_l_s: f32,
     r_eq: f32,
     rr_lm_over_lr2: f32,
     lm_over_lr: f32,
@@ -119,10 +118,29 @@ impl CurrentSmc {
     pub fn reaching_q(&self) -> &ReachingLaw {
         &self.q
     }
+}
 
-    /// One step: equivalent control (32)–(33) plus switching (34)–(35).
+/// What became of a current-loop output: the voltage reference, and the
+/// voltage the limit and the modulator realized, both in the controller's
+/// frame (V).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CurrentRealized {
+    /// The controller's reference v* (V).
+    pub v_ref: Dq,
+    /// The realized voltage (V).
+    pub v_realized: Dq,
+}
+
+impl Controller for CurrentSmc {
+    /// Stateless: the surfaces (26)–(27) need only the present currents.
+    type State = ();
+    type Input = CurrentInput;
+    type Output = CurrentOutput;
+    type Realized = CurrentRealized;
+
+    /// Equivalent control (32)–(33) plus switching (34)–(35).
     #[inline(always)]
-    pub fn step(&self, x: &CurrentInput) -> CurrentOutput {
+    fn output(&self, _: &(), x: &CurrentInput) -> CurrentOutput {
         let s_d = x.i_ref.d - x.i.d; // (26)
         let s_q = x.i_ref.q - x.i.q; // (27)
         let v_d_eq = self.sigma_l_s * (x.i_ref_dot.d - x.omega_s * x.i.q) + self.r_eq * x.i.d
@@ -136,18 +154,47 @@ impl CurrentSmc {
         }
     }
 
-    /// The current after `t_s` seconds under the voltage `v` (V), by one
-    /// forward-Euler step of the stator equations above.
+    /// Nothing to advance: the sliding mode needs no anti-windup.
     #[inline(always)]
-    pub fn predict(&self, i: Dq, v: Dq, omega_s: f32, omega_e: f32, psi_rd: f32, t_s: f32) -> Dq {
-        let h = t_s * self.inv_sigma_l_s;
+    fn update(&self, _: &mut (), _: &CurrentInput, _: &CurrentRealized) {}
+}
+
+/// The one-period current prediction of the delay compensation: a
+/// forward-Euler step of the stator equations above, over T_s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CurrentPredictor {
+    /// T_s/(σL_s) (A/(V·s)·s = A/V).
+    h: f32,
+    sigma_l_s: f32,
+    r_eq: f32,
+    rr_lm_over_lr2: f32,
+    lm_over_lr: f32,
+}
+
+impl CurrentPredictor {
+    /// The predictor for `motor` over the period `t_s` (s).
+    pub fn new(motor: &MotorModel, t_s: f32) -> Self {
+        Self {
+            h: t_s * (1.0 / motor.sigma_l_s),
+            sigma_l_s: motor.sigma_l_s,
+            r_eq: motor.r_eq,
+            rr_lm_over_lr2: motor.rr_lm_over_lr2,
+            lm_over_lr: motor.lm_over_lr,
+        }
+    }
+
+    /// The current (A) one period after the sample `i` under the voltage
+    /// `v` (V), at the frame speed `omega_s`, the rotor speed `omega_e`
+    /// (rad/s, electrical) and the flux `psi_rd` (Wb).
+    #[inline(always)]
+    pub fn predict(&self, i: Dq, v: Dq, omega_s: f32, omega_e: f32, psi_rd: f32) -> Dq {
         let di_d =
             v.d - self.r_eq * i.d + self.sigma_l_s * omega_s * i.q + self.rr_lm_over_lr2 * psi_rd;
         let di_q = v.q
             - self.r_eq * i.q
             - self.sigma_l_s * omega_s * i.d
             - self.lm_over_lr * omega_e * psi_rd;
-        Dq::new(i.d + h * di_d, i.q + h * di_q)
+        Dq::new(i.d + self.h * di_d, i.q + self.h * di_q)
     }
 }
 
@@ -155,6 +202,64 @@ impl CurrentSmc {
 mod tests {
     use super::*;
     use crate::motor::MotorParams;
+
+    #[test]
+    fn the_prediction_is_one_euler_step_of_the_stator_equations() {
+        // Computed here in f64 from the raw parameters.
+        let p = MotorParams::PAPER;
+        let (r_s, r_r, l_s, l_r, l_m) = (
+            p.r_s as f64,
+            p.r_r as f64,
+            p.l_s as f64,
+            p.l_r as f64,
+            p.l_m as f64,
+        );
+        let sigma_l_s = (1.0 - l_m * l_m / (l_s * l_r)) * l_s;
+        let r_eq = r_s + r_r * l_m * l_m / (l_r * l_r);
+        let rr_lm_lr2 = r_r * l_m / (l_r * l_r);
+        let lm_lr = l_m / l_r;
+        let m = p.try_build().unwrap();
+        for (t_s, i, v, w_s, w_e, psi) in [
+            (2e-4, (6.0, 3.0), (20.0, 150.0), 210.0, 200.0, 0.98),
+            (1e-4, (-2.0, 7.0), (-90.0, -30.0), -50.0, -60.0, 0.5),
+            (2e-4, (1.0, -4.0), (0.0, 0.0), 0.0, 0.0, 0.0),
+        ] {
+            let pr = CurrentPredictor::new(&m, t_s as f32);
+            let got = pr.predict(
+                Dq::new(i.0 as f32, i.1 as f32),
+                Dq::new(v.0 as f32, v.1 as f32),
+                w_s as f32,
+                w_e as f32,
+                psi as f32,
+            );
+            let di_d = v.0 - r_eq * i.0 + sigma_l_s * w_s * i.1 + rr_lm_lr2 * psi;
+            let di_q = v.1 - r_eq * i.1 - sigma_l_s * w_s * i.0 - lm_lr * w_e * psi;
+            let h = t_s / sigma_l_s;
+            // Compare the increments, so that every term counts.
+            let (inc_d, inc_q) = (h * di_d, h * di_q);
+            let (got_d, got_q) = (got.d as f64 - i.0, got.q as f64 - i.1);
+            assert!(
+                (got_d - inc_d).abs() < 1e-5 * inc_d.abs() + 1e-6,
+                "{got_d} vs {inc_d}"
+            );
+            assert!(
+                (got_q - inc_q).abs() < 1e-5 * inc_q.abs() + 1e-6,
+                "{got_q} vs {inc_q}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_prediction_of_the_first_case_by_hand() {
+        // σL_s = 0.019412 H, R_eq = 3.4699 Ω, R_r L_m/L_r² = 10.187 Ω/H,
+        // L_m/L_r = 0.94118: at 6 A, 3 A, 20 V, 150 V, ω_s = 210, ω = 200,
+        // ψ = 0.98 Wb the currents move by +0.22041 and −0.71440 A in 200 µs.
+        let m = MotorParams::PAPER.try_build().unwrap();
+        let pr = CurrentPredictor::new(&m, 2e-4);
+        let i = pr.predict(Dq::new(6.0, 3.0), Dq::new(20.0, 150.0), 210.0, 200.0, 0.98);
+        assert!((i.d - (6.0 + 0.22041)).abs() < 2e-5, "{}", i.d);
+        assert!((i.q - (3.0 - 0.71440)).abs() < 2e-5, "{}", i.q);
+    }
 
     #[test]
     fn steady_state_voltage_matches_the_flux_frame_equations() {
@@ -166,14 +271,17 @@ mod tests {
         let psi = 0.99;
         let omega_e = 2.0 * 100.0;
         let omega_s = omega_e + m.slip(i.q, psi);
-        let out = c.step(&CurrentInput {
-            i,
-            i_ref: i,
-            i_ref_dot: Dq::default(),
-            omega_s,
-            omega_e,
-            psi_rd: psi,
-        });
+        let out = c.output(
+            &(),
+            &CurrentInput {
+                i,
+                i_ref: i,
+                i_ref_dot: Dq::default(),
+                omega_s,
+                omega_e,
+                psi_rd: psi,
+            },
+        );
         let p = m.params;
         let v_q = p.r_s * i.q + omega_s * (m.sigma_l_s * i.d + m.lm_over_lr * psi);
         let v_d = p.r_s * i.d - omega_s * m.sigma_l_s * i.q;
