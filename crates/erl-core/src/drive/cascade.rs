@@ -165,7 +165,9 @@ pub(super) fn feedback(
     omega: f32,
 ) -> Feedback {
     let i_ab = match cfg.sensing {
-        CurrentSensing::ThreePhase => clarke(Abc::from_array(s.i_abc)),
+        CurrentSensing::ThreePhase | CurrentSensing::Selected { .. } => {
+            clarke(Abc::from_array(s.i_abc))
+        }
         CurrentSensing::TwoPhase => clarke_two_phase(s.i_abc[0], s.i_abc[1]),
     };
     let rot = Rotation::from_angle(st.flux.theta_s);
@@ -213,7 +215,8 @@ fn calibrate(cfg: &DriveConfig, st: &mut DriveState, raw: &[f32; 3]) -> Result<(
         let mut offsets = [0.0f32; 3];
         for (k, (o, s)) in offsets.iter_mut().zip(st.cal_sum.iter()).enumerate() {
             *o = s * cfg.inv_calibration_samples;
-            let checked = k < 2 || cfg.sensing == CurrentSensing::ThreePhase;
+            // Every channel that may be read is checked.
+            let checked = k < 2 || cfg.sensing != CurrentSensing::TwoPhase;
             if checked && !(math::abs(*o) <= lim.i_offset_max) {
                 return Err(Trip::new(
                     FaultKind::CurrentOffset(Phase::from_index(k)),

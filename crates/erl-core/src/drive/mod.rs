@@ -17,7 +17,10 @@
 //!    deadline).
 //! 2. Sensors (`protection`, `phase_open`): presence, age, finiteness,
 //!    saturation, phase sum, overcurrent, open phase, the hardware break
-//!    input, DC bus, temperature. Offsets are removed.
+//!    input, DC bus, temperature. Offsets are removed. With
+//!    [`CurrentSensing::Selected`] the two phases with the widest low-side
+//!    windows under the duties applied around the sample are read and the
+//!    third reconstructed ([`crate::sensing`]).
 //! 3. Encoder (`encoder`): the increment since the last step (wrapping),
 //!    impossible jumps, the rotor's electrical angle.
 //! 4. Speed and load from the observer's prediction for this sample;

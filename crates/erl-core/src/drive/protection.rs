@@ -3,10 +3,10 @@
 
 use super::config::DriveConfig;
 use super::io::Measurements;
-use super::settings::{CurrentSensing, LoadCompensation, SpeedSource};
+use super::settings::{ComputationDelay, CurrentSensing, LoadCompensation, SpeedSource};
 use super::state::DriveState;
-use crate::fault::{Channel, FaultKind, Phase, Trip};
-use crate::math;
+use crate::fault::{Channel, FaultKind, FaultLimits, Phase, Trip};
+use crate::{math, sensing};
 
 /// The measurements that passed the checks.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -14,7 +14,8 @@ pub(super) struct Sensed {
     /// Raw phase currents (A), offsets not removed (the calibration sums them).
     pub(super) raw: [f32; 3],
     /// Phase currents with the offsets removed (A); c is −a − b with two
-    /// shunts.
+    /// shunts, the phase not selected −(sum of the others) with
+    /// [`CurrentSensing::Selected`].
     pub(super) i_abc: [f32; 3],
     /// DC-bus voltage (V).
     pub(super) u_dc: f32,
@@ -73,33 +74,11 @@ pub(super) fn sense(
             cfg.sample_age_max_ns as f32 * 1e-9,
         ));
     }
-    // One comparison each for the common case; the cold paths name the
-    // phase. NaN fails every comparison, and a NaN or ±∞ reading makes the
-    // sum NaN or ±∞.
-    let three = cfg.sensing == CurrentSensing::ThreePhase;
-    let [ra, rb, rc] = raw;
-    let rc_sensed = if three { rc } else { 0.0 };
-    let raw_max = math::max(
-        math::max(math::abs(ra), math::abs(rb)),
-        math::abs(rc_sensed),
-    );
-    let raw_sum = ra + rb + rc_sensed;
-    if raw_max >= lim.i_sense_full_scale || raw_sum.is_nan() {
-        return Err(classify_raw(raw, three, lim.i_sense_full_scale));
-    }
-    let [oa, ob, oc] = st.offsets;
-    let (ia, ib) = (ra - oa, rb - ob);
-    let ic = if three {
-        let ic = rc - oc;
-        let sum = ia + ib + ic;
-        if math::abs(sum) > lim.i_sum_max {
-            return Err(Trip::new(FaultKind::CurrentSum, sum, lim.i_sum_max));
-        }
-        ic
-    } else {
-        -ia - ib
+    let i_abc = match cfg.sensing {
+        CurrentSensing::Selected { min_window } => selected(cfg, st, raw, min_window)?,
+        sensing => fixed(sensing, st, raw, lim)?,
     };
-    let i_abc = [ia, ib, ic];
+    let [ia, ib, ic] = i_abc;
     let abs_i = [math::abs(ia), math::abs(ib), math::abs(ic)];
     let i_max = math::max(math::max(abs_i[0], abs_i[1]), abs_i[2]);
     if i_max > lim.i_phase_max {
@@ -158,6 +137,100 @@ pub(super) fn sense(
     })
 }
 
+/// The phase currents (A, offsets removed) from three or two fixed shunts,
+/// with the phase-sum check on three.
+#[inline(always)]
+fn fixed(
+    sensing: CurrentSensing,
+    st: &DriveState,
+    raw: [f32; 3],
+    lim: &FaultLimits,
+) -> Result<[f32; 3], Trip> {
+    // One comparison each for the common case; the cold paths name the
+    // phase. NaN fails every comparison, and a NaN or ±∞ reading makes the
+    // sum NaN or ±∞.
+    let three = sensing == CurrentSensing::ThreePhase;
+    let [ra, rb, rc] = raw;
+    let rc_sensed = if three { rc } else { 0.0 };
+    let raw_max = math::max(
+        math::max(math::abs(ra), math::abs(rb)),
+        math::abs(rc_sensed),
+    );
+    let raw_sum = ra + rb + rc_sensed;
+    if raw_max >= lim.i_sense_full_scale || raw_sum.is_nan() {
+        return Err(classify_raw(raw, three, lim.i_sense_full_scale));
+    }
+    let [oa, ob, oc] = st.offsets;
+    let (ia, ib) = (ra - oa, rb - ob);
+    let ic = if three {
+        let ic = rc - oc;
+        let sum = ia + ib + ic;
+        if math::abs(sum) > lim.i_sum_max {
+            return Err(Trip::new(FaultKind::CurrentSum, sum, lim.i_sum_max));
+        }
+        ic
+    } else {
+        -ia - ib
+    };
+    Ok([ia, ib, ic])
+}
+
+/// The phase currents (A, offsets removed) from the two phases with the
+/// widest low-side windows over the duties applied around the sample, the
+/// third reconstructed ([`sensing::select_phases`], [`sensing::reconstruct`]).
+/// A sampled phase whose window is still below `min_window` holds its last
+/// value. Saturation and finiteness are checked on the readings used.
+#[inline(always)]
+fn selected(
+    cfg: &DriveConfig,
+    st: &mut DriveState,
+    raw: [f32; 3],
+    min_window: f32,
+) -> Result<[f32; 3], Trip> {
+    let last = st.rec.duties;
+    let d = match cfg.settings.delay {
+        // The last output runs over the period starting at the sample, the
+        // one before over the period ending at it (its low-side turn-on
+        // edge precedes the sample): the narrower half-window counts.
+        ComputationDelay::OnePeriod => {
+            let b = st.duties_before;
+            [
+                math::max(last[0], b[0]),
+                math::max(last[1], b[1]),
+                math::max(last[2], b[2]),
+            ]
+        }
+        ComputationDelay::None => last,
+    };
+    st.duties_before = last;
+    let sel = sensing::select_phases(d, min_window);
+    let full_scale = cfg.limits.i_sense_full_scale;
+    let mut i = [0.0f32; 3];
+    for k in sel.sampled {
+        i[k] = if 1.0 - d[k] >= min_window {
+            let r = raw[k];
+            if !(math::abs(r) < full_scale) {
+                return Err(classify_one(r, k, full_scale));
+            }
+            r - st.offsets[k]
+        } else {
+            st.rec.i_abc[k]
+        };
+    }
+    Ok(sensing::reconstruct(i, sel))
+}
+
+/// A reading `r` of phase `k` that is non-finite or at the full scale.
+#[cold]
+fn classify_one(r: f32, k: usize, full_scale: f32) -> Trip {
+    let phase = Phase::from_index(k);
+    if r.is_finite() {
+        Trip::new(FaultKind::CurrentSaturation(phase), r, full_scale)
+    } else {
+        Trip::new(FaultKind::CurrentNonFinite(phase), r, 0.0)
+    }
+}
+
 /// A channel's reading that must be present and finite.
 #[inline(always)]
 fn finite(x: Option<f32>, channel: Channel) -> Result<f32, Trip> {
@@ -210,4 +283,84 @@ fn classify_overcurrent(i: [f32; 3], limit: f32) -> Trip {
         i[worst],
         limit,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drive::DriveSettings;
+
+    /// The STEVAL-IPM15B's 2·(1 + 2 + 1.5) µs at 5 kHz.
+    const W: f32 = 0.045;
+
+    fn setup(delay: ComputationDelay) -> (DriveConfig, DriveState) {
+        let mut s = DriveSettings::digital(2e-4);
+        s.delay = delay;
+        s.sensing = CurrentSensing::Selected { min_window: W };
+        let cfg = s.try_build().unwrap();
+        let mut st = DriveState::new(0.05);
+        st.offsets = [0.25, -0.5, 0.125];
+        st.rec.i_abc = [7.0, -3.0, -4.0];
+        (cfg, st)
+    }
+
+    #[test]
+    fn the_largest_duty_is_reconstructed_and_its_reading_ignored() {
+        let (cfg, mut st) = setup(ComputationDelay::OnePeriod);
+        st.rec.duties = [0.99, 0.4, 0.1];
+        st.duties_before = [0.98, 0.45, 0.1];
+        // Phase a's reading is ringing (NaN even): not used.
+        let i = selected(&cfg, &mut st, [f32::NAN, 2.5, -4.875], W).unwrap();
+        assert_eq!(i, [-(3.0 - 5.0), 3.0, -5.0]);
+        // The last output is now the one before.
+        assert_eq!(st.duties_before, [0.99, 0.4, 0.1]);
+    }
+
+    #[test]
+    fn with_one_period_of_delay_both_periods_around_the_sample_count() {
+        // The period ending at the sample ran phase b near full duty; the
+        // one starting at it is centred: b is reconstructed.
+        let (cfg, mut st) = setup(ComputationDelay::OnePeriod);
+        st.rec.duties = [0.5, 0.5, 0.5];
+        st.duties_before = [0.3, 0.97, 0.2];
+        let i = selected(&cfg, &mut st, [1.25, 99.0, 2.125], W).unwrap();
+        assert_eq!(i, [1.0, -3.0, 2.0]);
+        // Without delay only the last output counts: all equal, c is
+        // reconstructed and b's ringing reading is taken as it is.
+        let (cfg, mut st) = setup(ComputationDelay::None);
+        st.rec.duties = [0.5, 0.5, 0.5];
+        st.duties_before = [0.3, 0.97, 0.2];
+        let i = selected(&cfg, &mut st, [1.25, 9.5, 99.0], W).unwrap();
+        assert_eq!(i, [1.0, 10.0, -11.0]);
+    }
+
+    #[test]
+    fn a_sampled_phase_without_a_valid_window_holds_its_last_value() {
+        // Near a hexagon vertex: a and b both above 1 − W. b is
+        // reconstructed (the tie keeps the higher index), a is held at
+        // 7 A, c is read.
+        let (cfg, mut st) = setup(ComputationDelay::OnePeriod);
+        st.rec.duties = [0.99, 0.2, 0.0];
+        st.duties_before = [0.5, 0.99, 0.0];
+        let i = selected(&cfg, &mut st, [50.0, 50.0, -3.875], W).unwrap();
+        assert_eq!(i, [7.0, -3.0, -4.0]);
+    }
+
+    #[test]
+    fn the_readings_used_are_checked_and_the_others_are_not() {
+        let (cfg, mut st) = setup(ComputationDelay::None);
+        st.rec.duties = [0.99, 0.4, 0.1];
+        // a is reconstructed: its 40 A (beyond the 33 A full scale) is
+        // ignored; b's is a saturation, c's NaN a non-finite reading.
+        let e = selected(&cfg, &mut st, [40.0, 40.0, 0.0], W).unwrap_err();
+        assert_eq!(e.kind, FaultKind::CurrentSaturation(Phase::B));
+        assert_eq!((e.value, e.limit), (40.0, 33.0));
+        let e = selected(&cfg, &mut st, [40.0, -33.0, 0.0], W).unwrap_err();
+        assert_eq!(e.kind, FaultKind::CurrentSaturation(Phase::B));
+        let e = selected(&cfg, &mut st, [0.0, 1.0, f32::NAN], W).unwrap_err();
+        assert_eq!(e.kind, FaultKind::CurrentNonFinite(Phase::C));
+        let e = selected(&cfg, &mut st, [0.0, f32::NEG_INFINITY, 0.0], W).unwrap_err();
+        assert_eq!(e.kind, FaultKind::CurrentNonFinite(Phase::B));
+        assert!(selected(&cfg, &mut st, [f32::INFINITY, 32.9, -32.9], W).is_ok());
+    }
 }

@@ -50,14 +50,37 @@ pub enum SpeedSource {
     Sensor,
 }
 
-/// How many phase currents are measured.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How many phase currents are measured, and which are used.
+#[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum CurrentSensing {
     /// Three shunts: the sum check is active.
     ThreePhase,
     /// Phases a and b; c is −a − b and its reading is ignored.
     TwoPhase,
+    /// Three low-side shunts, of which each period uses the two whose
+    /// low-side switches conducted longest around the sample
+    /// ([`crate::sensing::select_phases`]); the third phase is −(sum of the
+    /// two), its reading ignored. This keeps valid samples at full duty,
+    /// where the narrowest window is shorter than the board's dead time +
+    /// ringing + amplifier settling. The phase-sum check is off (the
+    /// reconstructed phase always sums to zero); saturation and finiteness
+    /// are checked on the two readings used.
+    ///
+    /// The window of a phase is taken from the duties applied around the
+    /// sample: with [`ComputationDelay::OnePeriod`] the larger of the last
+    /// two steps' outputs (the period ending at the sample, whose low-side
+    /// turn-on precedes it, and the one starting there); without delay the
+    /// last step's. Where even the second-widest window is below
+    /// `min_window` (within a few per cent of a hexagon vertex, reachable
+    /// only with [`VoltageLimit::Hexagon`] or a circle above the linear
+    /// limit), that phase holds its previous value for the period.
+    Selected {
+        /// The shortest low-side conduction, as a fraction of the period,
+        /// centred on the sample, that gives a valid reading: 2·(t_dead +
+        /// T_noise + T_rise)/T_s. In [0, 0.5).
+        min_window: f32,
+    },
 }
 
 /// The feed-forward of the reference derivatives di*/dt in (32)–(33).
@@ -298,6 +321,16 @@ impl DriveSettings {
                 Some(t_s / (tau + t_s))
             }
         };
+        if let CurrentSensing::Selected { min_window } = self.sensing {
+            // 0.5 is the window of every leg at zero voltage (min–max SVM).
+            require(
+                "min_window",
+                min_window,
+                (0.0..0.5).contains(&min_window),
+                "in [0, 0.5) of the period",
+            )
+            .within("sensing")?;
+        }
         let observer = self.observer.try_build(&motor, t_s).within("observer")?;
         let flux = self.flux.try_build(&motor, t_s).within("flux")?;
         let svm = self.svm.try_build().within("svm")?;

@@ -96,6 +96,11 @@ pub struct DriveState {
     pub(super) magnetizing_time: f32,
     pub(super) encoder_still_time: f32,
     pub(super) phase_open: PhaseOpenState,
+    /// The duties output two steps ago (kept with
+    /// [`CurrentSensing::Selected`](super::CurrentSensing::Selected) only:
+    /// with one period of delay they were applied over the period that
+    /// ends at this step's sample).
+    pub(super) duties_before: [f32; 3],
     pub(super) speed_ref: SpeedReference,
     pub(super) pos_ref: PositionReference,
     pub(super) rec: StepRecord,
@@ -135,6 +140,7 @@ impl DriveState {
             magnetizing_time: 0.0,
             encoder_still_time: 0.0,
             phase_open: PhaseOpenState::default(),
+            duties_before: [0.0; 3],
             speed_ref: SpeedReference::default(),
             pos_ref: PositionReference::default(),
             rec: StepRecord::default(),
@@ -197,6 +203,7 @@ impl DriveState {
         self.obs = ObserverState::default();
         self.flux = FluxState::with_flux(0.0, psi_min);
         self.phase_open = PhaseOpenState::default();
+        self.duties_before = [0.0; 3];
     }
 
     /// Latches `fault` (the first one wins) and marks its cause present.
