@@ -54,23 +54,63 @@ fn on_the_ipm15b(u_dc: f64) -> erl_drive::sim::scenario::Scenario {
 
 #[test]
 fn the_firmwares_drive_runs_the_speed_steps_on_the_ipm15b_at_390_v() {
-    // 390 V, inside the IPM15B's 400 V. With the three-shunt duty limit of
-    // the sampling window (95.5 %: dead time + Tnoise + Trise), 100 rad/s at
-    // rated flux and 10 N·m needs more than the limited voltage: the drive
-    // stays safe and tracks 50 rad/s, but sags at 100 rad/s.
+    // 390 V, inside the IPM15B's 400 V. The profile samples the two phases
+    // with the widest low-side windows (erl_core::sensing) and leaves the
+    // duty free: the speed steps meet the shared bounds.
     let sc = on_the_ipm15b(390.0);
-    assert!((sc.case.drive.svm.duty_max - 0.955).abs() < 1e-6);
+    assert_eq!(sc.case.drive.svm.duty_max, 1.0);
+    assert!(matches!(
+        sc.case.drive.sensing,
+        erl_drive::core::CurrentSensing::Selected { .. }
+    ));
     let (_, m) = run(&sc);
+    common::assert_speed_steps_bounds(&m);
+    // Three fixed shunts need the duty limited to keep every window at
+    // least dead time + Tnoise + Trise wide (95.5 %): then 100 rad/s at
+    // rated flux and 10 N·m needs more than the limited voltage, and the
+    // drive stays safe but sags there while it tracks 50 rad/s.
+    let mut capped = sc;
+    capped.case.drive.sensing = erl_drive::core::CurrentSensing::ThreePhase;
+    capped.case.drive.svm.duty_max = 1.0 - STEVAL_IPM15B.min_low_side_window();
+    let (_, m) = run(&capped);
     assert!(m.fault.is_none(), "{:?}", m.fault);
     assert!(m.steps[0].steady_state_error_max > 1.0, "{:?}", m.steps[0]);
     assert!(m.steps[1].steady_state_error_max < 0.05, "{:?}", m.steps[1]);
-    // Sampling the two phases with the widest low-side windows in each
-    // sector (erl_core::sensing) lifts the limit to the full duty: then the
-    // speed steps meet the shared bounds at 390 V.
-    let mut full = sc;
-    full.case.drive.svm.duty_max = 1.0;
-    let (_, m) = run(&full);
+}
+
+/// The paper's scenarios through `--board steval-ipm15b` at 390 V: the
+/// board's sensors, dead time, limits, shunt ringing and phase selection.
+#[test]
+fn through_the_ipm15b_board_the_papers_scenarios_meet_their_bounds() {
+    let board = [("board", "steval-ipm15b"), ("plant.dc_link.u_dc", "390")];
+    let (_, m) = run(&load("speed-steps", &board));
     common::assert_speed_steps_bounds(&m);
+    let (_, m) = run(&load("position-square", &board));
+    assert!(m.fault.is_none(), "{:?}", m.fault);
+    assert_eq!(m.steps.len(), 3);
+    for s in &m.steps {
+        // The board's 1 µs dead time (uncompensated) leaves 0.16 rad of
+        // overshoot on the reversal (the same without the board's
+        // sensing: `--set plant.inverter.dead_time=1e-6`); within 0.05 rad
+        // at the end of each half-period.
+        assert!(s.overshoot < 0.2, "{s:?}");
+        assert!(s.steady_state_error_max < 0.05, "{s:?}");
+    }
+    assert!(m.flux.max_error_pct.abs() < 2.0, "{:?}", m.flux);
+    // Outside the board's 125–400 V the scenario is refused, naming the key.
+    let e = erl_drive::sim::scenario::Scenario::load(
+        "speed-steps",
+        &[
+            ("board".to_string(), "steval-ipm15b".to_string()),
+            ("plant.dc_link.u_dc".to_string(), "540".to_string()),
+        ],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("plant.dc_link.u_dc") && e.contains("125–400 V"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -102,6 +142,17 @@ fn the_ihm023v3_refuses_the_paper_motor_naming_the_currents() {
             .apply(&mut sc.case, 100.0)
             .is_err()
     );
+    // `--board steval-ihm023v3` refuses the scenario the same way.
+    let e = erl_drive::sim::scenario::Scenario::load(
+        "speed-steps",
+        &[
+            ("board".to_string(), "steval-ihm023v3".to_string()),
+            ("plant.dc_link.u_dc".to_string(), "390".to_string()),
+        ],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("6.19 A") && e.contains("5.60 A"), "{e}");
 }
 
 /// The shipped drive is written once, in erl-core: `speed-steps.toml`'s

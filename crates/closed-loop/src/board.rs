@@ -8,7 +8,9 @@
 //! scaling, and holds the duties the drive writes until the next period
 //! starts (the hardware's preload), so a digital drive sees one period of
 //! computation delay. In the ideal setting the duties apply at once and the
-//! measurements are exact.
+//! measurements are exact. With a [`ShuntRinging`] model a sampled phase
+//! whose low side conducted less than the board's T_noise + T_rise before
+//! the sample (in the period that ends at it) reads the ringing's error.
 
 use erl_core::Instant;
 use erl_core::hal::{
@@ -18,7 +20,7 @@ use erl_core::hal::{
 use im_plant::Rng;
 use im_plant::inverter::Inverter;
 use im_plant::plant::Plant;
-use im_plant::sensors::{BusSensorParams, CurrentSensorParams, EncoderParams};
+use im_plant::sensors::{BusSensorParams, CurrentSensorParams, EdgeRinging, EncoderParams};
 
 /// How measurements are taken.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,6 +39,12 @@ pub struct HostBoard {
     pub inverter: Inverter,
     /// Current channels a, b, c.
     pub current_sensors: [CurrentSensorParams; 3],
+    /// The shunts' ringing after a low-side turn-on, if modelled.
+    pub ringing: Option<ShuntRinging>,
+    /// Duties that reached the legs in the period that ended at this
+    /// sample (`None`: switches off): the low-side turn-on edge before the
+    /// sample is in that period.
+    pub last_period: Option<[f64; 3]>,
     /// Bus channel.
     pub bus_sensor: BusSensorParams,
     /// Encoder.
@@ -55,6 +63,28 @@ pub struct HostBoard {
     pub now: Instant,
     /// The random source of the sensor noise.
     pub rng: Rng,
+}
+
+/// Ringing of the low-side shunt readings, at the board's sampling point
+/// (the counter peak of centre-aligned PWM).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShuntRinging {
+    /// The error after the low side turns on.
+    pub ringing: EdgeRinging,
+    /// The PWM period (s).
+    pub t_s: f64,
+    /// The inverter's dead time (s): the low side turns on this long after
+    /// the high side turned off.
+    pub dead_time: f64,
+}
+
+impl ShuntRinging {
+    /// The reading error (A) of a leg that ran with duty `d` over the period
+    /// ending at the sample: its low side has conducted (1 − d)·T/2 − t_dead.
+    pub fn error(&self, d: f64) -> f64 {
+        self.ringing
+            .error(EdgeRinging::since_low_side_on(d, self.t_s, self.dead_time))
+    }
 }
 
 /// A board the closed loop can run: the hardware traits, the simulated
@@ -153,6 +183,7 @@ impl SimBoard for HostBoard {
         }
         gate(&mut self.active);
         self.inverter.run_period(&mut self.plant, self.active, t_s);
+        self.last_period = self.active;
         if self.delayed {
             self.active = if self.enabled { self.pending } else { None };
         }
@@ -166,9 +197,17 @@ impl PhaseCurrentSensor for HostBoard {
             Sensing::Exact => [i[0] as f32, i[1] as f32, i[2] as f32],
             Sensing::Sampled => {
                 let mut out = [0.0f32; 3];
+                let ringing = match (self.ringing, self.last_period) {
+                    (Some(r), Some(d)) => Some((r, d)),
+                    _ => None,
+                };
                 for (k, o) in out.iter_mut().enumerate() {
                     let s = &self.current_sensors[k];
-                    *o = s.nominal_amps(s.sample(i[k], &mut self.rng)) as f32;
+                    let code = match ringing {
+                        Some((r, d)) => s.sample(i[k] + r.error(d[k]), &mut self.rng),
+                        None => s.sample(i[k], &mut self.rng),
+                    };
+                    *o = s.nominal_amps(code) as f32;
                 }
                 out
             }
@@ -235,5 +274,80 @@ impl FaultInput for HostBoard {
 impl InverterBoard for HostBoard {
     fn load_torque(&mut self) -> Option<f32> {
         Some(self.plant.load_torque() as f32)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::{Case, Start};
+    use erl_core::{ControlMode, DriveSettings};
+    use im_plant::inverter::InverterParams;
+    use im_plant::plant::PlantParams;
+
+    /// A board at rest (zero currents) whose shunts ring 3 A over 3.5 µs
+    /// after the low side turns on, 1 µs dead time, 5 kHz.
+    fn board(sampling: Sampling, ringing: bool) -> HostBoard {
+        let case: Case = Case {
+            t_s: 2e-4,
+            periods: 10,
+            drive: DriveSettings::digital(2e-4),
+            mode: ControlMode::Speed,
+            start: Start::Rest,
+            plant: PlantParams::PAPER,
+            inverter: InverterParams {
+                dead_time: 1e-6,
+                ..InverterParams::IDEAL_AVERAGED
+            },
+            current_sensors: [CurrentSensorParams::IDEAL_33A; 3],
+            shunt_ringing: ringing.then_some(EdgeRinging {
+                amplitude: 3.0,
+                settle: 3.5e-6,
+            }),
+            bus_sensor: BusSensorParams::IDEAL_1000V,
+            encoder: EncoderParams::DEFAULT,
+            sampling,
+            seed: 1,
+            reference: heapless::Vec::new(),
+            load: heapless::Vec::new(),
+            events: heapless::Vec::new(),
+        };
+        let plant = crate::run::initial_plant(&case).unwrap();
+        crate::run::board(&case, plant).unwrap()
+    }
+
+    #[test]
+    fn a_reading_rings_when_its_low_side_conducted_less_than_the_settling_time() {
+        let mut b = board(Sampling::Digital, true);
+        assert_eq!(b.last_period, None, "at rest the switches are off");
+        // Off in the last period: clean.
+        let i = b.sample_currents().unwrap().i_abc;
+        assert!(i.iter().all(|x| x.abs() < 0.01), "{i:?}");
+        // d = 0.99: (1 − 0.99)·100 µs − 1 µs = 0, at the edge: 3 A. d = 0.97:
+        // 2 µs into the 3.5 µs: 3·(1 − 2/3.5) = 1.29 A. d = 0.955: 3.5 µs,
+        // clean.
+        b.last_period = Some([0.99, 0.97, 0.955]);
+        let i = b.sample_currents().unwrap().i_abc;
+        let want = [3.0, 3.0 * (1.0 - 2.0 / 3.5), 0.0];
+        for k in 0..3 {
+            assert!((i[k] as f64 - want[k]).abs() < 0.01, "{i:?}");
+        }
+        // The period that just ran is what the next sample sees: the duties
+        // written apply one period later.
+        b.enable();
+        b.set_duties([0.5, 0.5, 0.5]);
+        b.advance(2e-4);
+        assert_eq!(b.last_period, None);
+        b.advance(2e-4);
+        assert_eq!(b.last_period, Some([0.5, 0.5, 0.5]));
+        // Without the model, or with exact sensing, nothing rings.
+        for mut b in [
+            board(Sampling::Digital, false),
+            board(Sampling::Ideal, true),
+        ] {
+            b.last_period = Some([0.99, 0.97, 0.955]);
+            let i = b.sample_currents().unwrap().i_abc;
+            assert!(i.iter().all(|x| x.abs() < 0.01), "{i:?}");
+        }
     }
 }

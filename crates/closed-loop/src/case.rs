@@ -15,7 +15,7 @@ use im_plant::PlantParamError;
 use im_plant::inverter::InverterParams;
 use im_plant::machine::MachineParams;
 use im_plant::plant::{MechanicsParams, PlantParams};
-use im_plant::sensors::{BusSensorParams, CurrentSensorParams, EncoderParams};
+use im_plant::sensors::{BusSensorParams, CurrentSensorParams, EdgeRinging, EncoderParams};
 use serde::{Deserialize, Serialize};
 
 pub use crate::board::Sampling;
@@ -89,6 +89,11 @@ pub struct Case<S = Steps, E = Events> {
     pub inverter: InverterParams,
     /// Current channels a, b, c.
     pub current_sensors: [CurrentSensorParams; 3],
+    /// The low-side shunts' ringing after their switch turns on (the
+    /// board's T_noise + T_rise), applied to a sampled phase whose low side
+    /// conducted for less than `settle` before the sample; `None`: clean
+    /// readings.
+    pub shunt_ringing: Option<EdgeRinging>,
     /// The bus channel.
     pub bus_sensor: BusSensorParams,
     /// The encoder.
@@ -185,6 +190,7 @@ impl<S: AsRef<[Step]>, E: AsRef<[Event]>> Case<S, E> {
             plant: self.plant,
             inverter: self.inverter,
             current_sensors: self.current_sensors,
+            shunt_ringing: self.shunt_ringing,
             bus_sensor: self.bus_sensor,
             encoder: self.encoder,
             sampling: self.sampling,

@@ -219,6 +219,7 @@ mod tests {
             plant: PlantParams::PAPER,
             inverter: InverterParams::IDEAL_AVERAGED,
             current_sensors: [CurrentSensorParams::IDEAL_33A; 3],
+            shunt_ringing: None,
             bus_sensor: BusSensorParams::IDEAL_1000V,
             encoder: EncoderParams::DEFAULT,
             sampling: Sampling::Ideal,

@@ -12,7 +12,7 @@ use erl_core::{
 use im_plant::Rng;
 use im_plant::plant::{LoadTorque, Mechanics, Plant};
 
-use crate::board::{HostBoard, SimBoard};
+use crate::board::{HostBoard, ShuntRinging, SimBoard};
 use crate::case::{Case, CaseError, Cursor, Event, Start, Step};
 use crate::row::{Row, record};
 
@@ -113,6 +113,12 @@ pub fn board<S, E>(case: &Case<S, E>, plant: Plant) -> Result<HostBoard, CaseErr
         plant,
         inverter: case.inverter.try_build().map_err(CaseError::plant)?,
         current_sensors: case.current_sensors,
+        ringing: case.shunt_ringing.map(|ringing| ShuntRinging {
+            ringing,
+            t_s: case.t_s,
+            dead_time: case.inverter.dead_time,
+        }),
+        last_period: active,
         bus_sensor: case.bus_sensor,
         encoder: case.encoder,
         sensing: case.sampling.sensing(),

@@ -28,7 +28,7 @@
 
 use core::fmt;
 
-use erl_core::DriveSettings;
+use erl_core::{CurrentSensing, DriveSettings};
 
 /// A raw ADC conversion result (right-aligned, 0..=`adc_max`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord)]
@@ -626,9 +626,12 @@ impl BoardProfile {
 
     /// The drive's settings for this board: the shipped digital drive
     /// ([`DriveSettings::digital`]) with this board's period, limits,
-    /// encoder and sampling window. The duty limit keeps every phase's
-    /// low-side window at least [`min_low_side_window`](Self::min_low_side_window)
-    /// wide (three-shunt sampling at the counter peak).
+    /// encoder and sampling window. The three shunts are sampled at the
+    /// counter peak every period, and the drive uses the two phases whose
+    /// low-side windows are widest ([`CurrentSensing::Selected`] with
+    /// [`min_low_side_window`](Self::min_low_side_window)), so the duty is
+    /// not limited: the full range 0…1 (the linear range u_dc/√3 and, with
+    /// the drive's hexagon limit, beyond).
     pub fn drive_settings(&self) -> DriveSettings {
         let mut s = DriveSettings::digital(self.t_s());
         s.encoder_counts_per_rev = 4 * self.encoder_lines;
@@ -637,7 +640,10 @@ impl BoardProfile {
         s.limits.u_dc_max = self.u_dc_max;
         s.limits.u_dc_min = self.u_dc_min;
         s.limits.temperature_max = self.temperature_max;
-        s.svm.duty_max = 1.0 - self.min_low_side_window();
+        s.svm.duty_max = 1.0;
+        s.sensing = CurrentSensing::Selected {
+            min_window: self.min_low_side_window(),
+        };
         s
     }
 
@@ -896,14 +902,24 @@ mod tests {
     }
 
     #[test]
-    fn the_sampling_window_limits_the_duty() {
+    fn the_sampling_window_selects_the_phases_and_leaves_the_duty_free() {
         // IHM023V3 at 5 kHz: 2·(1 + 2 + 2) µs / 200 µs = 5 %.
         let p = STEVAL_IHM023V3;
         assert!((p.min_low_side_window() - 0.05).abs() < 1e-6);
-        assert!((p.drive_settings().svm.duty_max - 0.95).abs() < 1e-6);
         // IPM15B: 2·(1 + 2 + 1.5)/200 = 4.5 %.
         let q = STEVAL_IPM15B;
         assert!((q.min_low_side_window() - 0.045).abs() < 1e-6);
+        for (b, w) in [(p, 0.05), (STEVAL_IHM023V3_LV, 0.05), (q, 0.045)] {
+            let s = b.drive_settings();
+            assert_eq!(s.svm.duty_max, 1.0, "{}", b.id);
+            match s.sensing {
+                CurrentSensing::Selected { min_window } => {
+                    assert!((min_window - w).abs() < 1e-6, "{}: {min_window}", b.id)
+                }
+                other => panic!("{}: {other:?}", b.id),
+            }
+            assert!(s.try_build().is_ok(), "{}", b.id);
+        }
     }
 
     #[test]

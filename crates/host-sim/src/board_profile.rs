@@ -10,13 +10,19 @@
 //! with the message naming both currents), after the `--set` overrides.
 
 use firmware_stm32::profile::{ALL, BoardMismatch, BoardProfile};
-use im_plant::sensors::{Adc, BusSensorParams, CurrentSensorParams};
+use im_plant::sensors::{Adc, BusSensorParams, CurrentSensorParams, EdgeRinging};
 use serde_json::{Map, Value, json};
 
 use closed_loop::case::Case;
 
 #[cfg(test)]
 use crate::scenario::Scenario;
+
+/// The error (A) of a low-side shunt reading taken at the switching edge,
+/// decaying to zero over the board's T_noise + T_rise. A modelling
+/// assumption, not a vendor figure: ST's data give the times (the
+/// workbench's "Tnoise" and "Trise"), not the ringing's amplitude.
+pub const SHUNT_RINGING_A: f64 = 3.0;
 
 /// The sensor-voltage points `boards` converts to °C (mV).
 pub const TEMPERATURE_POINTS_MV: [u32; 4] = [500, 875, 1400, 2000];
@@ -53,6 +59,9 @@ pub struct SimulatedBoard {
     pub temperature: Option<TemperatureChannel>,
     /// The inverter's dead time (s).
     pub dead_time: f64,
+    /// The shunts' ringing after a low-side turn-on: [`SHUNT_RINGING_A`]
+    /// over the profile's T_noise + T_rise.
+    pub shunt_ringing: EdgeRinging,
 }
 
 /// The bits of an ADC whose largest code is `max`.
@@ -99,6 +108,10 @@ pub fn simulated_board(p: &'static BoardProfile) -> SimulatedBoard {
         bus_sensor,
         temperature,
         dead_time: p.dead_time_ns as f64 * 1e-9,
+        shunt_ringing: EdgeRinging {
+            amplitude: SHUNT_RINGING_A,
+            settle: (p.t_noise_ns + p.t_rise_ns) as f64 * 1e-9,
+        },
     }
 }
 
@@ -113,8 +126,10 @@ pub fn find(id: &str) -> Result<&'static BoardProfile, String> {
 
 impl SimulatedBoard {
     /// Puts this board into `sc`: the sensors' nominal scaling (keeping the
-    /// scenario's per-channel gain/offset errors and noise), the dead time,
-    /// and the board's limits and duty limit in the drive. Refused (the
+    /// scenario's per-channel gain/offset errors and noise), the shunts'
+    /// ringing after a switching edge, the dead time, and the board's
+    /// limits, duty range and current sensing (the phase selection over the
+    /// board's sampling window) in the drive. Refused (the
     /// scenario unchanged) if the scenario's motor and drive do not fit the
     /// board at the scenario's top speed `omega_m` (rad/s).
     pub fn apply<S, E>(&self, case: &mut Case<S, E>, omega_m: f32) -> Result<(), BoardMismatch> {
@@ -132,9 +147,11 @@ impl SimulatedBoard {
             ..self.bus_sensor
         };
         case.inverter.dead_time = self.dead_time;
+        case.shunt_ringing = Some(self.shunt_ringing);
         let b = self.profile.drive_settings();
         case.drive.limits = b.limits;
         case.drive.svm = b.svm;
+        case.drive.sensing = b.sensing;
         case.drive.encoder_counts_per_rev = b.encoder_counts_per_rev;
         Ok(())
     }
@@ -273,5 +290,17 @@ mod tests {
         assert!(sc.case.current_sensors[0].gain < 0.0);
         assert_eq!(sc.case.drive.limits.i_phase_max, 12.0);
         assert_eq!(sc.case.drive.limits.u_dc_max, 400.0);
+        // The phase selection over the 4.5 % window, the full duty range,
+        // and the ringing over Tnoise + Trise = 3.5 µs.
+        assert_eq!(
+            sc.case.drive.sensing,
+            erl_core::CurrentSensing::Selected {
+                min_window: STEVAL_IPM15B.min_low_side_window()
+            }
+        );
+        assert_eq!(sc.case.drive.svm.duty_max, 1.0);
+        let r = sc.case.shunt_ringing.expect("ringing on");
+        assert!((r.settle - 3.5e-6).abs() < 1e-15, "{r:?}");
+        assert_eq!(r.amplitude, SHUNT_RINGING_A);
     }
 }

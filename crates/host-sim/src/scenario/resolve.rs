@@ -49,6 +49,7 @@ pub(super) fn resolve(
         plant: parts.plant,
         inverter: parts.inverter,
         current_sensors: parts.current_sensors,
+        shunt_ringing: None,
         bus_sensor: parts.bus_sensor,
         encoder: parts.encoder,
         sampling: f.sampling.mode,
