@@ -54,9 +54,9 @@ impl Hook for Watch {
             && d.mode().is_powered()
         {
             let mut worst = 0.0f64;
-            for k in 0..3 {
-                worst = worst.max((tel.i_abc[k] as f64 - p[k]).abs());
-                self.max_duty = self.max_duty.max(tel.duties[k] as f64);
+            for ((&m, &i), &d) in tel.i_abc.iter().zip(&p).zip(&tel.duties) {
+                worst = worst.max((m as f64 - i).abs());
+                self.max_duty = self.max_duty.max(d as f64);
             }
             if worst > self.max_error {
                 self.max_error = worst;
