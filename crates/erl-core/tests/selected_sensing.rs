@@ -45,7 +45,7 @@ fn min_window_is_validated_and_named() {
 }
 
 #[test]
-fn the_drive_ignores_the_reconstructed_phase_and_does_not_check_the_sum() {
+fn at_standstill_the_drive_reconstructs_the_largest_duty_and_still_checks_the_sum() {
     // Magnetized at standstill with the steady magnetizing current on α:
     // a carries +6.1875 A, b and c −3.09 A each.
     let steady = [6.1875, -3.09375, -3.09375];
@@ -57,26 +57,25 @@ fn the_drive_ignores_the_reconstructed_phase_and_does_not_check_the_sum() {
     }
     assert_eq!(d.mode(), Mode::Speed);
     // The voltage is on α: phase a has the largest duty and is the one
-    // reconstructed.
+    // reconstructed; every window is wide.
     let duties = d.telemetry().duties;
     assert!(duties[0] > duties[1] && duties[0] > duties[2], "{duties:?}");
-    // A reading 20 A off on a (ringing, or the sample before the low side
-    // turned on) is ignored: a is −(b + c), exactly.
-    let out = d.step(&at(20, [26.1875, -3.09375, -3.09375]));
+    assert!(duties[0] < 0.9, "{duties:?}");
+    // a's reading 1.5 A off is not used: a is −(b + c), exactly.
+    let out = d.step(&at(20, [7.6875, -3.09375, -3.09375]));
     assert!(matches!(out, Ok(PwmCommand::On(_))), "{out:?}");
     assert_eq!(d.telemetry().i_abc, [6.1875, -3.09375, -3.09375]);
-    // Three fixed shunts trip on the same reading: the sum is 20 A off.
-    let mut t = Drive::new(DriveSettings::digital(2e-4).try_build().unwrap());
-    t.step(&at(0, steady)).unwrap();
-    t.start_magnetized(ControlMode::Speed).unwrap();
-    for k in 1..20 {
-        t.step(&at(k, steady)).unwrap();
-    }
-    let e = t.step(&at(20, [26.1875, -3.09375, -3.09375])).unwrap_err();
+    // With all three windows valid the sum is still checked: 20 A off on
+    // a trips it, as with three fixed shunts.
+    let e = d.step(&at(21, [26.1875, -3.09375, -3.09375])).unwrap_err();
     assert_eq!(e.kind, FaultKind::CurrentSum);
     assert!((e.value - 20.0).abs() < 1e-4, "{e:?}");
     // A bad reading on a sampled phase is caught and named.
-    let e = d.step(&at(21, [6.1875, f32::NAN, -3.09375])).unwrap_err();
+    let mut d = Drive::new(settings(0.045).try_build().unwrap());
+    d.step(&at(0, steady)).unwrap();
+    d.start_magnetized(ControlMode::Speed).unwrap();
+    d.step(&at(1, steady)).unwrap();
+    let e = d.step(&at(2, [6.1875, f32::NAN, -3.09375])).unwrap_err();
     assert_eq!(e.kind, FaultKind::CurrentNonFinite(erl_core::Phase::B));
 }
 

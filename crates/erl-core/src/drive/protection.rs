@@ -179,7 +179,9 @@ fn fixed(
 /// widest low-side windows over the duties applied around the sample, the
 /// third reconstructed ([`sensing::select_phases`], [`sensing::reconstruct`]).
 /// A sampled phase whose window is still below `min_window` holds its last
-/// value. Saturation and finiteness are checked on the readings used.
+/// value. Saturation and finiteness are checked on the readings used; when
+/// the third phase's window is valid too, its reading is checked the same
+/// way and the phase sum against `i_sum_max`.
 #[inline(always)]
 fn selected(
     cfg: &DriveConfig,
@@ -204,7 +206,8 @@ fn selected(
     };
     st.duties_before = last;
     let sel = sensing::select_phases(d, min_window);
-    let full_scale = cfg.limits.i_sense_full_scale;
+    let lim = &cfg.limits;
+    let full_scale = lim.i_sense_full_scale;
     let mut i = [0.0f32; 3];
     for k in sel.sampled {
         i[k] = if 1.0 - d[k] >= min_window {
@@ -216,6 +219,20 @@ fn selected(
         } else {
             st.rec.i_abc[k]
         };
+    }
+    let x = sel.reconstructed;
+    if 1.0 - d[x] >= min_window {
+        // All three windows are valid (low and medium modulation): the
+        // third reading is good too, and the phase sum still catches a
+        // stuck or offset sensor.
+        let r = raw[x];
+        if !(math::abs(r) < full_scale) {
+            return Err(classify_one(r, x, full_scale));
+        }
+        let sum = i[0] + i[1] + i[2] + (r - st.offsets[x]);
+        if math::abs(sum) > lim.i_sum_max {
+            return Err(Trip::new(FaultKind::CurrentSum, sum, lim.i_sum_max));
+        }
     }
     Ok(sensing::reconstruct(i, sel))
 }
@@ -326,12 +343,37 @@ mod tests {
         let i = selected(&cfg, &mut st, [1.25, 99.0, 2.125], W).unwrap();
         assert_eq!(i, [1.0, -3.0, 2.0]);
         // Without delay only the last output counts: all equal, c is
-        // reconstructed and b's ringing reading is taken as it is.
+        // reconstructed from a and b (its reading, 0.5 A off, only joins
+        // the sum check).
         let (cfg, mut st) = setup(ComputationDelay::None);
         st.rec.duties = [0.5, 0.5, 0.5];
         st.duties_before = [0.3, 0.97, 0.2];
-        let i = selected(&cfg, &mut st, [1.25, 9.5, 99.0], W).unwrap();
+        let i = selected(&cfg, &mut st, [1.25, 9.5, -10.375], W).unwrap();
         assert_eq!(i, [1.0, 10.0, -11.0]);
+    }
+
+    #[test]
+    fn with_all_three_windows_valid_the_third_reading_and_the_sum_are_checked() {
+        let (cfg, mut st) = setup(ComputationDelay::OnePeriod);
+        st.rec.duties = [0.9, 0.4, 0.1];
+        st.duties_before = [0.9, 0.4, 0.1];
+        // a's window is 10 % ≥ 4.5 %: its reading (+0.25 offset) joins the
+        // sum. 2.0 + 3.0 − 5.0 = 0: a is still reconstructed from b and c.
+        let i = selected(&cfg, &mut st, [2.25, 2.5, -4.875], W).unwrap();
+        assert_eq!(i, [2.0, 3.0, -5.0]);
+        // a 3 A off (a stuck or offset sensor): the sum trips.
+        let e = selected(&cfg, &mut st, [5.25, 2.5, -4.875], W).unwrap_err();
+        assert_eq!(e.kind, FaultKind::CurrentSum);
+        assert_eq!((e.value, e.limit), (3.0, 2.0));
+        // 1.5 A off: within the 2 A limit.
+        assert!(selected(&cfg, &mut st, [3.75, 2.5, -4.875], W).is_ok());
+        // a non-finite third reading is named.
+        let e = selected(&cfg, &mut st, [f32::NAN, 2.5, -4.875], W).unwrap_err();
+        assert_eq!(e.kind, FaultKind::CurrentNonFinite(Phase::A));
+        // At 96 % duty a's window is short: its reading is not used.
+        st.rec.duties = [0.96, 0.4, 0.1];
+        st.duties_before = [0.96, 0.4, 0.1];
+        assert!(selected(&cfg, &mut st, [5.25, 2.5, -4.875], W).is_ok());
     }
 
     #[test]

@@ -63,9 +63,11 @@ pub enum CurrentSensing {
     /// ([`crate::sensing::select_phases`]); the third phase is −(sum of the
     /// two), its reading ignored. This keeps valid samples at full duty,
     /// where the narrowest window is shorter than the board's dead time +
-    /// ringing + amplifier settling. The phase-sum check is off (the
-    /// reconstructed phase always sums to zero); saturation and finiteness
-    /// are checked on the two readings used.
+    /// ringing + amplifier settling. Saturation and finiteness are checked
+    /// on the two readings used; when the third window is valid too (low
+    /// and medium modulation), on the third reading as well, with the
+    /// phase-sum check. At high modulation the sum is not checked (a stuck
+    /// or offset sensor is caught only where all three windows are valid).
     ///
     /// The window of a phase is taken from the duties applied around the
     /// sample: with [`ComputationDelay::OnePeriod`] the larger of the last
