@@ -5,7 +5,7 @@ use super::config::DriveConfig;
 use super::io::Measurements;
 use super::settings::{ComputationDelay, CurrentSensing, LoadCompensation, SpeedSource};
 use super::state::DriveState;
-use crate::fault::{Channel, FaultKind, FaultLimits, Phase, Trip};
+use crate::fault::{Channel, FaultKind, Phase, Trip};
 use crate::{math, sensing};
 
 /// The measurements that passed the checks.
@@ -74,9 +74,36 @@ pub(super) fn sense(
             cfg.sample_age_max_ns as f32 * 1e-9,
         ));
     }
-    let i_abc = match cfg.sensing {
-        CurrentSensing::Selected { min_window } => selected(cfg, st, raw, min_window)?,
-        sensing => fixed(sensing, st, raw, lim)?,
+    let i_abc = if let CurrentSensing::Selected { min_window } = cfg.sensing {
+        selected(cfg, st, raw, min_window)?
+    } else {
+        // One comparison each for the common case; the cold paths name the
+        // phase. NaN fails every comparison, and a NaN or ±∞ reading makes
+        // the sum NaN or ±∞.
+        let three = matches!(cfg.sensing, CurrentSensing::ThreePhase);
+        let [ra, rb, rc] = raw;
+        let rc_sensed = if three { rc } else { 0.0 };
+        let raw_max = math::max(
+            math::max(math::abs(ra), math::abs(rb)),
+            math::abs(rc_sensed),
+        );
+        let raw_sum = ra + rb + rc_sensed;
+        if raw_max >= lim.i_sense_full_scale || raw_sum.is_nan() {
+            return Err(classify_raw(raw, three, lim.i_sense_full_scale));
+        }
+        let [oa, ob, oc] = st.offsets;
+        let (ia, ib) = (ra - oa, rb - ob);
+        let ic = if three {
+            let ic = rc - oc;
+            let sum = ia + ib + ic;
+            if math::abs(sum) > lim.i_sum_max {
+                return Err(Trip::new(FaultKind::CurrentSum, sum, lim.i_sum_max));
+            }
+            ic
+        } else {
+            -ia - ib
+        };
+        [ia, ib, ic]
     };
     let [ia, ib, ic] = i_abc;
     let abs_i = [math::abs(ia), math::abs(ib), math::abs(ic)];
@@ -135,44 +162,6 @@ pub(super) fn sense(
         speed,
         t_l,
     })
-}
-
-/// The phase currents (A, offsets removed) from three or two fixed shunts,
-/// with the phase-sum check on three.
-#[inline(always)]
-fn fixed(
-    sensing: CurrentSensing,
-    st: &DriveState,
-    raw: [f32; 3],
-    lim: &FaultLimits,
-) -> Result<[f32; 3], Trip> {
-    // One comparison each for the common case; the cold paths name the
-    // phase. NaN fails every comparison, and a NaN or ±∞ reading makes the
-    // sum NaN or ±∞.
-    let three = sensing == CurrentSensing::ThreePhase;
-    let [ra, rb, rc] = raw;
-    let rc_sensed = if three { rc } else { 0.0 };
-    let raw_max = math::max(
-        math::max(math::abs(ra), math::abs(rb)),
-        math::abs(rc_sensed),
-    );
-    let raw_sum = ra + rb + rc_sensed;
-    if raw_max >= lim.i_sense_full_scale || raw_sum.is_nan() {
-        return Err(classify_raw(raw, three, lim.i_sense_full_scale));
-    }
-    let [oa, ob, oc] = st.offsets;
-    let (ia, ib) = (ra - oa, rb - ob);
-    let ic = if three {
-        let ic = rc - oc;
-        let sum = ia + ib + ic;
-        if math::abs(sum) > lim.i_sum_max {
-            return Err(Trip::new(FaultKind::CurrentSum, sum, lim.i_sum_max));
-        }
-        ic
-    } else {
-        -ia - ib
-    };
-    Ok([ia, ib, ic])
 }
 
 /// The phase currents (A, offsets removed) from the two phases with the
