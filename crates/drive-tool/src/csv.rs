@@ -107,7 +107,7 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, String> {
             continue;
         }
         let cells: Vec<&str> = line.split(',').collect();
-        let mut v = [f64::NAN; 28];
+        let mut v = [f64::NAN; COLUMNS.len()];
         for (slot, at) in v.iter_mut().zip(&index) {
             if let Some(i) = at {
                 let cell = cells
@@ -166,6 +166,18 @@ pub fn plot(csv: &Path, png: &Path) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_recording_columns_are_host_sims_names_but_the_observer_estimate() {
+        // host-sim's plotting and metrics find a recorded column by name: a
+        // renamed column in either list would read back as NaN.
+        for c in RECORD_COLUMNS {
+            assert!(
+                COLUMNS.contains(&c) || c == "load_torque_est",
+                "`{c}` is not one of host-sim's columns"
+            );
+        }
+    }
 
     #[test]
     fn a_recording_reads_back_as_rows() {
