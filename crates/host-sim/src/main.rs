@@ -64,7 +64,6 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Run a parameter grid or a Monte Carlo sweep in parallel.
     /// A virtual board: the firmware's console and the drive against the
     /// plant, in real time, on a TCP port or a pseudo-terminal.
     Board {
@@ -84,6 +83,7 @@ enum Cmd {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Run a parameter grid or a Monte Carlo sweep in parallel.
     Sweep {
         /// The sweep file.
         file: String,
