@@ -11,7 +11,9 @@
 //! - [`console`]: requests applied to the drive, replies, fault reports,
 //!   telemetry;
 //! - [`stream`]: the binary telemetry stream (postcard records, CRC-16,
-//!   COBS frames) and the receiver that separates it from the text lines.
+//!   COBS frames) and the receiver that separates it from the text lines;
+//! - [`store`]: the settings in two alternating flash slots (record format,
+//!   CRC, the power-cut-safe save and the boot load).
 //!
 //! The board support (`hardware`, clocks, TIM1, the ADCs, the encoder timer,
 //! the UART, the watchdog) is compiled only for the target
@@ -29,6 +31,7 @@ pub mod inrush;
 pub mod params;
 pub mod profile;
 pub mod protocol;
+pub mod store;
 pub mod stream;
 
 #[cfg(target_os = "none")]
