@@ -19,6 +19,9 @@ use crate::fmt::{Fixed, fixed, sci};
 use crate::params::ParamId;
 use crate::profile::{BoardMismatch, BoardProfile};
 use crate::protocol::{self, ModeArg, OutLine, ProtoError, Request};
+use crate::store::SettingsStore;
+
+mod stored;
 
 /// Access to the drive, for the duration of a closure.
 pub trait DriveAccess {
@@ -171,14 +174,32 @@ impl Console {
         self.load = load;
     }
 
-    /// Handles one line (without its terminator) and writes the reply.
+    /// Handles one line (without its terminator) and writes the reply;
+    /// without a settings store (`save` and `load` answer `err no-store`).
     pub fn handle_line(&mut self, line: &[u8], drive: &mut impl DriveAccess, out: &mut OutLine) {
+        self.handle_line_with(line, drive, None, out);
+    }
+
+    /// Handles one line with the settings store `store` (the firmware's
+    /// flash) for `save` and `load`.
+    pub fn handle_line_with(
+        &mut self,
+        line: &[u8],
+        drive: &mut impl DriveAccess,
+        store: Option<&mut dyn SettingsStore>,
+        out: &mut OutLine,
+    ) {
         out.clear();
         let parsed = protocol::parse(line);
         let sealed = matches!(parsed, Ok(l) if l.checksummed);
         match parsed {
             Err(e) => Self::err(out, e.name()),
-            Ok(l) => self.execute(l.request, drive, out),
+            Ok(l) => match l.request {
+                Request::Save | Request::Recall | Request::Defaults => {
+                    self.stored(l.request, drive, store, out)
+                }
+                r => self.execute(r, drive, out),
+            },
         }
         protocol::seal(out, sealed);
     }
@@ -306,6 +327,8 @@ impl Console {
                 let _ = out.push_str("ok ");
                 sci(out, self.settings.t_s);
             }
+            // Handled by `stored`.
+            Request::Save | Request::Recall | Request::Defaults => Self::err(out, "no-store"),
             Request::Load => {
                 let l = self.load;
                 let _ = write!(

@@ -15,6 +15,9 @@
 //! | `f` / `f clear` | fault status / clear the latched fault |
 //! | `t <Hz>` | telemetry rate, 0 to 100 (0: off; what 115 200 Bd carries) |
 //! | `l` | current-loop load: last and longest run, budget (CPU cycles) |
+//! | `save` | write the settings in use to flash (drive idle or faulted, inverter off; see [`crate::store`]) |
+//! | `load` | apply the settings saved in flash (drive idle or faulted) |
+//! | `defaults` | apply the built-in settings (drive idle or faulted; `save` keeps them) |
 //! | `b <n>` / `b 0` | binary stream of every n-th control period's record (see [`crate::stream`]); 0: off. Reply `ok <t_s>`: the control period (s), the records' time base |
 //!
 //! A request may end with ` *<n>`: n is the XOR of all bytes before the
@@ -95,6 +98,12 @@ pub enum Request {
     Load,
     /// `b <n>`: the binary stream, every n-th period (0: off).
     Stream(u16),
+    /// `save`: the settings in use to flash.
+    Save,
+    /// `load`: the settings saved in flash.
+    Recall,
+    /// `defaults`: the built-in settings.
+    Defaults,
 }
 
 /// A request and whether it carried a checksum.
@@ -210,6 +219,9 @@ pub fn parse(line: &[u8]) -> Result<Line, ProtoError> {
         b"i" => Request::Info,
         b"x" => Request::Stop,
         b"l" => Request::Load,
+        b"save" => Request::Save,
+        b"load" => Request::Recall,
+        b"defaults" => Request::Defaults,
         b"m" => {
             let w = words.next().ok_or(ProtoError::MissingArgument)?;
             let m = ModeArg::ALL
@@ -278,6 +290,9 @@ impl fmt::Display for Request {
             Self::Telemetry(hz) => write!(f, "t {hz}"),
             Self::Load => f.write_str("l"),
             Self::Stream(n) => write!(f, "b {n}"),
+            Self::Save => f.write_str("save"),
+            Self::Recall => f.write_str("load"),
+            Self::Defaults => f.write_str("defaults"),
         }
     }
 }
@@ -303,7 +318,7 @@ mod tests {
 
     #[test]
     fn requests_parse() {
-        let cases: [(&[u8], Request); 9] = [
+        let cases: [(&[u8], Request); 12] = [
             (b"i", Request::Info),
             (b"m speed", Request::Mode(ModeArg::Speed)),
             (b"  m   position ", Request::Mode(ModeArg::Position)),
@@ -319,6 +334,9 @@ mod tests {
             ),
             (b"f clear", Request::FaultClear),
             (b"t 50", Request::Telemetry(50)),
+            (b"save", Request::Save),
+            (b" load", Request::Recall),
+            (b"defaults", Request::Defaults),
         ];
         for (text, req) in cases {
             let line = parse(text).unwrap();

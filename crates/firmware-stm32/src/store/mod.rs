@@ -44,6 +44,9 @@
 
 pub mod format;
 pub mod model;
+mod report;
+
+pub use report::{boot_report, slots_text};
 
 #[cfg(test)]
 mod tests;
@@ -351,5 +354,23 @@ impl<F: Flash> Store<F> {
             seq,
             bytes: n,
         })
+    }
+}
+
+/// The store as the console uses it (object-safe: the console takes
+/// `Option<&mut dyn SettingsStore>`).
+pub trait SettingsStore {
+    /// [`Store::save`].
+    fn save(&mut self, s: &DriveSettings) -> Result<Saved, SaveError>;
+    /// [`Store::load`].
+    fn load(&mut self) -> Loaded;
+}
+
+impl<F: Flash> SettingsStore for Store<F> {
+    fn save(&mut self, s: &DriveSettings) -> Result<Saved, SaveError> {
+        Store::save(self, s)
+    }
+    fn load(&mut self) -> Loaded {
+        Store::load(self)
     }
 }
