@@ -39,6 +39,18 @@ fn panic(info: &core::panic::PanicInfo) -> ! {
     }
 }
 
+/// The NMI: a double ECC error in a flash read (the settings store reading
+/// a double word whose programming a power cut interrupted) is noted and
+/// the read fails; any other source (clock security system, SRAM parity)
+/// stops the drive.
+#[cfg(target_os = "none")]
+#[cortex_m_rt::exception]
+unsafe fn NonMaskableInt() {
+    if !firmware_stm32::hardware::flash::on_nmi() {
+        firmware_stm32::hardware::fatal();
+    }
+}
+
 #[cfg(target_os = "none")]
 #[rtic::app(device = embassy_stm32, peripherals = false, dispatchers = [FDCAN2_IT0, FDCAN2_IT1])]
 mod app {
@@ -55,10 +67,12 @@ mod app {
     use firmware_stm32::console::{Console, DriveAccess, LoopLoad};
     use firmware_stm32::hardware::board::{BUS_CODE, G474Board, NO_SAMPLE, TEMP_CODE, TEMPERATURE};
     use firmware_stm32::hardware::clock::{Clock, SYSCLK_HZ};
+    use firmware_stm32::hardware::flash::{self as g4flash, G4Flash};
     use firmware_stm32::hardware::{self, init as setup_hw};
     use firmware_stm32::inrush::Inrush;
     use firmware_stm32::profile::{BoardProfile, DEFAULT, TemperatureSensor};
     use firmware_stm32::protocol::{MAX_LINE, OutLine};
+    use firmware_stm32::store::{self, Store, format::board_id};
     use firmware_stm32::stream::{self, MAX_FRAME, Record};
     use heapless::Vec;
     use heapless::spsc::{Consumer, Producer, Queue};
@@ -106,6 +120,10 @@ mod app {
         stream_rx: Consumer<'static, Record>,
         /// Periods until the next stream record.
         stream_count: u16,
+        /// The settings store (flash bank 2).
+        store: Store<G4Flash>,
+        /// The store's boot report, sent when the console starts.
+        boot_line: OutLine,
         /// The drivers that must outlive `init` (dropping one stops it).
         _hw: setup_hw::Hardware,
     }
@@ -156,13 +174,26 @@ mod app {
             led,
             iwdg,
             icl,
+            flash,
         } = setup_hw::setup(p, &PROFILE, cx.local.tx, cx.local.rx);
 
+        // The settings: the newest valid slot of the store (checked and
+        // built like a console `s`), or the built-in defaults with a warning.
+        let dual_bank = g4flash::dual_bank();
+        let mut store = Store::new(G4Flash::new(flash), board_id(&PROFILE), dual_bank);
+        let loaded = store.load();
+        let mut boot_line = OutLine::new();
+        if store::boot_report(&mut boot_line, &loaded, dual_bank) {
+            defmt::warn!("{=str}", boot_line.as_str());
+        } else {
+            defmt::info!("{=str}", boot_line.as_str());
+        }
         // The drive, validated and built before any interrupt runs.
-        let settings = PROFILE.drive_settings();
+        let settings = loaded.settings.unwrap_or_else(|| PROFILE.drive_settings());
         let cfg = match settings.try_build() {
             Ok(c) => c,
-            // The shipped profile builds (a host test checks it).
+            // The shipped profile builds (a host test checks it), and the
+            // store returns only settings that build.
             Err(_) => hardware::fatal(),
         };
         let mut drive = Drive::new(cfg);
@@ -202,6 +233,8 @@ mod app {
                 stream_tx,
                 stream_rx,
                 stream_count: 0,
+                store,
+                boot_line,
                 _hw: hw,
             },
         )
@@ -284,10 +317,12 @@ mod app {
     }
 
     /// The UART console.
-    #[task(priority = 2, shared = [drive], local = [uart, console, stream_rx])]
+    #[task(priority = 2, shared = [drive], local = [uart, console, stream_rx, store, boot_line])]
     async fn console(mut cx: console::Context) {
         let uart = cx.local.uart;
         let console = cx.local.console;
+        let store = cx.local.store;
+        send(uart, cx.local.boot_line).await;
         let mut line: Vec<u8, MAX_LINE> = Vec::new();
         let mut discarding = false;
         let mut out = OutLine::new();
@@ -323,9 +358,10 @@ mod app {
                                     max: CYCLES_MAX.load(Ordering::Relaxed),
                                     budget: BUDGET,
                                 });
-                                console.handle_line(
+                                console.handle_line_with(
                                     &line,
                                     &mut Locked(&mut cx.shared.drive),
+                                    Some(&mut *store),
                                     &mut out,
                                 );
                                 STREAM_EVERY.store(console.stream_decimation(), Ordering::Relaxed);

@@ -98,6 +98,8 @@ pub struct Setup {
     /// The inrush-limiter output (PC10) at its limiting level, or an input
     /// without pull if the profile has no limiter in use.
     pub icl: Flex<'static>,
+    /// The flash controller, for the settings store.
+    pub flash: Peri<'static, embassy_stm32::peripherals::FLASH>,
 }
 
 /// Waits for TIM1's next update event (busy, with a bound far above one
@@ -336,5 +338,6 @@ pub fn setup(
         led,
         iwdg: p.IWDG,
         icl,
+        flash: p.FLASH,
     }
 }

@@ -12,6 +12,7 @@
 
 pub mod board;
 pub mod clock;
+pub mod flash;
 pub mod init;
 pub mod pins;
 

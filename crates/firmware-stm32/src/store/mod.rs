@@ -70,6 +70,8 @@ pub const STORE_START: u32 = FLASH_BASE + SLOTS[0];
 
 const _: () = assert!(SLOTS[0] >= BANK2 && SLOTS[1] + PAGE as u32 == FLASH_SIZE);
 const _: () = assert!(MAX_RECORD <= PAGE);
+// The image budget (128 KiB, checked by .ci/run) fits bank 1.
+const _: () = assert!(128 * 1024 <= BANK2);
 const _: () = assert!(SLOTS[0].is_multiple_of(PAGE as u32));
 
 /// A flash operation that failed.

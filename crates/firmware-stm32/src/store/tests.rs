@@ -290,3 +290,15 @@ mod props {
         }
     }
 }
+
+#[test]
+fn the_link_guard_matches_the_layout() {
+    // store.x (added to the image's link by build.rs) keeps the image in
+    // bank 1, below bank 2 and so below the slots.
+    let script = include_str!("../../store.x");
+    let bank2 = std::format!("{:#010X}", FLASH_BASE + BANK2).replace("0X", "0x");
+    assert_eq!(bank2, "0x08040000");
+    let guard = std::format!("<= {bank2}");
+    assert_eq!(script.matches(&*guard).count(), 2, "{script}");
+    assert_eq!(STORE_START, 0x0807_F000);
+}

@@ -1,0 +1,124 @@
+//! The settings store's flash on the STM32G474RE, over embassy-stm32 0.6's
+//! blocking driver (`embassy_stm32::flash::Flash<Blocking>`).
+//!
+//! embassy's `blocking_erase(from, to)`, `blocking_write(offset, bytes)` and
+//! `blocking_read(offset, bytes)` take offsets from 0x0800_0000, the
+//! store's convention. Erase sets the page's bank (BKER) and number (PNB)
+//! from the chip's region table, in a critical section only around the
+//! start; programming writes one 8-byte double word at a time outside any
+//! critical section; both then poll BSY. The current-loop interrupt thus
+//! keeps running during a save (the drive is idle then), fetching from bank
+//! 1 while bank 2 is busy. embassy disables the flash data cache during an
+//! operation and restores it after.
+//!
+//! embassy's driver, built with the `dual-bank` feature, panics if the chip
+//! is single-bank: it is constructed only after DBANK has been read
+//! ([`dual_bank`]). Every erase and program is refused while TIM1's MOE bit
+//! is set (the inverter on).
+//!
+//! A double ECC error on a flash read (a double word whose programming a
+//! power cut interrupted) raises the NMI (RM0440, "Error code correction":
+//! ECCD in FLASH_ECCR); the firmware's NMI handler calls [`on_nmi`], which
+//! clears the flag and marks the read as failed.
+
+use core::sync::atomic::{AtomicBool, Ordering};
+
+use embassy_stm32::Peri;
+use embassy_stm32::flash::{Blocking, Flash as Driver};
+use embassy_stm32::pac;
+use embassy_stm32::peripherals::FLASH;
+
+use crate::store::format::UNIT;
+use crate::store::{Flash, FlashError, PAGE};
+
+static ECC_SEEN: AtomicBool = AtomicBool::new(false);
+
+/// The chip is dual-bank (FLASH_OPTR.DBANK, RM0440: set by default).
+pub fn dual_bank() -> bool {
+    pac::FLASH.optr().read().dbank()
+}
+
+/// TIM1's main output enable: the inverter's gates can switch.
+fn inverter_on() -> bool {
+    pac::TIM1.bdtr().read().moe()
+}
+
+/// Reloads the independent watchdog before a flash operation. The save
+/// runs in the console task, above the supervisor that pets the watchdog
+/// every 10 ms, and a page erase alone takes tens of milliseconds of the
+/// watchdog's 50: without this a save could reset the chip. (The current
+/// loop's liveness is then checked again once the save has ended.)
+fn pet_watchdog() {
+    pac::IWDG
+        .kr()
+        .write(|w| w.set_key(pac::iwdg::vals::Key::RESET));
+}
+
+/// The NMI came from a double ECC error in the flash: clear it (ECCD is
+/// write-1-to-clear) and mark the current read as failed. False for any
+/// other NMI source.
+pub fn on_nmi() -> bool {
+    if pac::FLASH.eccr().read().eccd() {
+        pac::FLASH.eccr().modify(|w| w.set_eccd(true));
+        ECC_SEEN.store(true, Ordering::SeqCst);
+        true
+    } else {
+        false
+    }
+}
+
+/// The store's flash: embassy's driver on a dual-bank chip, nothing on a
+/// single-bank one (every operation fails; the store does not write then).
+pub struct G4Flash {
+    driver: Option<Driver<'static, Blocking>>,
+}
+
+impl G4Flash {
+    /// Takes the FLASH peripheral.
+    pub fn new(p: Peri<'static, FLASH>) -> Self {
+        Self {
+            driver: dual_bank().then(|| Driver::new_blocking(p)),
+        }
+    }
+
+    fn driver(&mut self) -> Result<&mut Driver<'static, Blocking>, FlashError> {
+        self.driver.as_mut().ok_or(FlashError::Driver)
+    }
+}
+
+impl Flash for G4Flash {
+    fn erase_page(&mut self, offset: u32) -> Result<(), FlashError> {
+        if inverter_on() {
+            return Err(FlashError::Driver);
+        }
+        pet_watchdog();
+        self.driver()?
+            .blocking_erase(offset, offset + PAGE as u32)
+            .map_err(|_| FlashError::Driver)
+    }
+
+    fn program(&mut self, offset: u32, unit: &[u8; UNIT]) -> Result<(), FlashError> {
+        if inverter_on() {
+            return Err(FlashError::Driver);
+        }
+        pet_watchdog();
+        self.driver()?
+            .blocking_write(offset, unit)
+            .map_err(|_| FlashError::Driver)
+    }
+
+    fn read(&mut self, offset: u32, buf: &mut [u8]) -> Result<(), FlashError> {
+        ECC_SEEN.store(false, Ordering::SeqCst);
+        self.driver()?
+            .blocking_read(offset, buf)
+            .map_err(|_| FlashError::Driver)?;
+        if ECC_SEEN.load(Ordering::SeqCst) {
+            return Err(FlashError::Ecc);
+        }
+        Ok(())
+    }
+
+    fn inverter_on(&mut self) -> bool {
+        inverter_on()
+    }
+}
