@@ -11,6 +11,9 @@ use firmware_stm32::fmt;
 use firmware_stm32::params::ParamId;
 use firmware_stm32::profile::DEFAULT;
 use firmware_stm32::protocol::{self, MAX_LINE, ModeArg, OutLine, Request};
+use firmware_stm32::store::format::board_id;
+use firmware_stm32::store::model::ModelFlash;
+use firmware_stm32::store::{SettingsStore, Store};
 use proptest::prelude::*;
 
 mod common;
@@ -103,6 +106,40 @@ proptest! {
                 let after = (*console.settings(), *drive.config(), drive.speed_reference(),
                     drive.position_reference(), drive.mode(), console.telemetry_hz());
                 prop_assert_eq!(before, after, "line {:?} -> {}", String::from_utf8_lossy(&line), out);
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(cases(5_000)))]
+
+    /// With the settings store: an `err` reply also leaves the flash as it
+    /// was (`save`, `load` and `defaults` among the words, the drive
+    /// sometimes running), and an `ok` to `save` is what a reboot loads.
+    #[test]
+    fn with_a_store_an_error_reply_changes_nothing(lines in prop::collection::vec(prop_oneof![
+        near_miss(),
+        prop::sample::select(vec!["save", "load", "defaults", "m speed", "m calibrate", "x",
+            "s speed.k_omega -300", "s motor.r_s 0.5", "s limits.u_dc_min 1000"])
+            .prop_map(|l| l.as_bytes().to_vec()),
+    ], 1..12)) {
+        let settings: DriveSettings = DEFAULT.drive_settings();
+        let mut drive = Drive::new(settings.try_build().unwrap());
+        let mut console = Console::new(&DEFAULT, settings);
+        let mut st = Store::new(ModelFlash::new(3), board_id(&DEFAULT), true);
+        let mut out = OutLine::new();
+        for line in lines {
+            let before = (*console.settings(), *drive.config(), drive.mode(),
+                st.flash().page_mut(0).to_vec(), st.flash().page_mut(1).to_vec());
+            console.handle_line_with(&line, &mut drive, Some(&mut st as &mut dyn SettingsStore), &mut out);
+            prop_assert!(out.starts_with("ok") || out.starts_with("err"), "{}", out);
+            if out.starts_with("err") {
+                let after = (*console.settings(), *drive.config(), drive.mode(),
+                    st.flash().page_mut(0).to_vec(), st.flash().page_mut(1).to_vec());
+                prop_assert_eq!(before, after, "line {:?} -> {}", String::from_utf8_lossy(&line), out);
+            } else if out.starts_with("ok saved") {
+                prop_assert_eq!(st.load().settings, Some(*console.settings()));
             }
         }
     }

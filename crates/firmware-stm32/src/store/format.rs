@@ -9,7 +9,7 @@
 //! | 4 | 2 | format version ([`VERSION`]) |
 //! | 6 | 2 | payload length `n` (bytes) |
 //! | 8 | 4 | sequence number (wraps) |
-//! | 12 | 4 | board id ([`board_id`]: the image's profile and PWM rate) |
+//! | 12 | 4 | board id ([`board_id`]: the image's board profile) |
 //! | 16 | `n`, zero-padded to a multiple of 8 | payload: postcard of [`DriveSettings`] |
 //! | 16 + pad(n) | 4 | CRC-32 of bytes `0 .. 16 + pad(n)` (header, payload, padding) |
 //! | 20 + pad(n) | 4 | the CRC's complement |
@@ -55,7 +55,11 @@ pub const fn padded(n: usize) -> usize {
 /// a table: a record is checked at boot and written on request, and the
 /// table would cost 1 KiB of flash.
 pub fn crc32(bytes: &[u8]) -> u32 {
-    let mut crc = !0u32;
+    !crc32_update(!0, bytes)
+}
+
+/// The CRC register after `bytes` (no final XOR).
+fn crc32_update(mut crc: u32, bytes: &[u8]) -> u32 {
     for &b in bytes {
         crc ^= u32::from(b);
         for _ in 0..8 {
@@ -63,19 +67,43 @@ pub fn crc32(bytes: &[u8]) -> u32 {
             crc = (crc >> 1) ^ (0xEDB8_8320 & mask);
         }
     }
-    !crc
+    crc
 }
 
-/// The board id of an image: the CRC-32 of its profile's name and PWM rate.
-/// A record saved by an image for another board (other scaling, limits or
-/// period) is refused, not applied.
-pub fn board_id(profile: &BoardProfile) -> u32 {
-    let mut bytes = [0u8; 68];
-    let name = profile.name.as_bytes();
-    let n = name.len().min(64);
-    bytes[..n].copy_from_slice(&name[..n]);
-    bytes[n..n + 4].copy_from_slice(&profile.pwm_hz.to_le_bytes());
-    crc32(&bytes[..n + 4])
+/// The board id of an image: the CRC-32 of its profile's name, PWM rate
+/// and the data behind the settings the profile derives (current and bus
+/// scaling, dead time, trips and limits, encoder lines). A record saved by
+/// an image for another board, or for this board with other scaling or
+/// period, is refused (`board`), not applied: its limits and sensing were
+/// derived for other hardware.
+pub fn board_id(p: &BoardProfile) -> u32 {
+    let mut crc = crc32_update(!0, p.name.as_bytes());
+    crc = crc32_update(crc, p.id.as_bytes());
+    for v in [
+        p.pwm_hz,
+        p.dead_time_ns,
+        p.encoder_lines,
+        u32::from(p.adc_max),
+        u32::from(p.sense_inverted),
+        u32::from(p.low_side_active_low),
+    ] {
+        crc = crc32_update(crc, &v.to_le_bytes());
+    }
+    for v in [
+        p.shunt,
+        p.amp_gain,
+        p.amp_bias,
+        p.v_ref,
+        p.bus_divider,
+        p.i_hw_trip,
+        p.i_phase_max,
+        p.u_dc_max,
+        p.u_dc_min,
+        p.temperature_max,
+    ] {
+        crc = crc32_update(crc, &v.to_bits().to_le_bytes());
+    }
+    !crc
 }
 
 /// Why a record (or a slot) was not used.
@@ -255,6 +283,13 @@ mod tests {
     #[test]
     fn boards_differ() {
         assert_ne!(board_id(&STEVAL_IHM023V3), board_id(&STEVAL_IPM15B));
+        let mut p = STEVAL_IPM15B;
+        assert_eq!(board_id(&p), board_id(&STEVAL_IPM15B));
+        p.shunt *= 1.01;
+        assert_ne!(board_id(&p), board_id(&STEVAL_IPM15B), "other scaling");
+        let mut p = STEVAL_IPM15B;
+        p.pwm_hz = 10_000;
+        assert_ne!(board_id(&p), board_id(&STEVAL_IPM15B), "other period");
     }
 
     #[test]
