@@ -21,7 +21,7 @@
 //! ECCD in FLASH_ECCR); the firmware's NMI handler calls [`on_nmi`], which
 //! clears the flag and marks the read as failed.
 
-use core::sync::atomic::{AtomicBool, Ordering};
+use core::sync::atomic::{AtomicBool, Ordering, compiler_fence};
 
 use embassy_stm32::Peri;
 use embassy_stm32::flash::{Blocking, Flash as Driver};
@@ -32,6 +32,8 @@ use crate::store::format::UNIT;
 use crate::store::{Flash, FlashError, PAGE};
 
 static ECC_SEEN: AtomicBool = AtomicBool::new(false);
+/// A read of the store's pages is in progress.
+static READING: AtomicBool = AtomicBool::new(false);
 
 /// The chip is dual-bank (FLASH_OPTR.DBANK, RM0440: set by default).
 pub fn dual_bank() -> bool {
@@ -54,11 +56,12 @@ fn pet_watchdog() {
         .write(|w| w.set_key(pac::iwdg::vals::Key::RESET));
 }
 
-/// The NMI came from a double ECC error in the flash: clear it (ECCD is
-/// write-1-to-clear) and mark the current read as failed. False for any
-/// other NMI source.
+/// The NMI came from a double ECC error in the flash while the store was
+/// reading its pages: clear it (ECCD is write-1-to-clear) and mark the read
+/// as failed. False for any other NMI (another source, or an ECC error
+/// outside a store read, in code or constants: the caller stops).
 pub fn on_nmi() -> bool {
-    if pac::FLASH.eccr().read().eccd() {
+    if READING.load(Ordering::SeqCst) && pac::FLASH.eccr().read().eccd() {
         pac::FLASH.eccr().modify(|w| w.set_eccd(true));
         ECC_SEEN.store(true, Ordering::SeqCst);
         true
@@ -108,10 +111,18 @@ impl Flash for G4Flash {
     }
 
     fn read(&mut self, offset: u32, buf: &mut [u8]) -> Result<(), FlashError> {
+        let driver = self.driver()?;
         ECC_SEEN.store(false, Ordering::SeqCst);
-        self.driver()?
-            .blocking_read(offset, buf)
-            .map_err(|_| FlashError::Driver)?;
+        READING.store(true, Ordering::SeqCst);
+        compiler_fence(Ordering::SeqCst);
+        let r = driver.blocking_read(offset, buf);
+        // The reads complete (and a pending NMI is taken) before the flag
+        // drops.
+        cortex_m::asm::dsb();
+        cortex_m::asm::isb();
+        compiler_fence(Ordering::SeqCst);
+        READING.store(false, Ordering::SeqCst);
+        r.map_err(|_| FlashError::Driver)?;
         if ECC_SEEN.load(Ordering::SeqCst) {
             return Err(FlashError::Ecc);
         }
