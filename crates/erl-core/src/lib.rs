@@ -24,6 +24,7 @@
 //! - [`observer`]: speed and load torque from the encoder, for f₁ = T_L/J.
 //! - [`pi`]: the PI cascade the sliding-mode controllers are compared with.
 //! - [`svm`]: space-vector modulation with angle-keeping overmodulation.
+//! - [`design`]: every gain from the motor, its nameplate and the board.
 //! - [`drive`]: modes, the cascade, fault checks; [`fault`]: what can go
 //!   wrong; [`time`]: time as an explicit input.
 //! - [`hal`]: the hardware traits the firmware and host-sim implement, and
@@ -62,6 +63,7 @@ extern crate std;
 
 pub mod control;
 pub mod current;
+pub mod design;
 pub mod drive;
 pub mod error;
 pub mod fault;

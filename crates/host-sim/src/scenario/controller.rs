@@ -28,6 +28,11 @@ use serde::Deserialize;
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSection {
+    /// `file` (the gain tables below) or `designed` (erl-core's gain design
+    /// from the motor, `[controller.design]` and the board).
+    pub gains: super::designed::GainsKind,
+    /// The design's nameplate and duty, for `gains = "designed"`.
+    pub design: Option<super::designed::DesignSection>,
     /// `smc` or `pi`.
     pub speed_law: LawKind,
     /// `smc` or `pi`.
@@ -78,6 +83,8 @@ impl Default for ControllerSection {
     fn default() -> Self {
         let d = PAPER;
         Self {
+            gains: super::designed::GainsKind::File,
+            design: None,
             speed_law: LawKind::Smc,
             current_law: LawKind::Smc,
             outer_decimation: d.outer_decimation,

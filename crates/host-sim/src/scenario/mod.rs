@@ -24,6 +24,7 @@
 
 pub mod builtin;
 pub mod controller;
+pub mod designed;
 mod resolve;
 pub mod schema;
 mod tree;

@@ -23,6 +23,10 @@ pub(super) fn resolve(
     let parts = validate::plant(source, f)?;
     let c = &f.controller;
     let mut drive = c.settings(f.sampling.t_s as f32);
+    let designed = super::designed::settings(source, f, &parts)?;
+    if let Some(d) = designed {
+        drive = d;
+    }
     f.sampling.mode.configure(&mut drive);
     let pi = (c.speed_pi, c.current_pi);
     validate::drive_with_pi(source, &drive, pi)?;
@@ -64,6 +68,14 @@ pub(super) fn resolve(
     let (outer, cur) = match f.reference.kind {
         ReferenceKind::Speed => (c.speed.reaching, c.current_speed),
         ReferenceKind::Position => (c.position.reaching, c.current_position),
+    };
+    // Designed gains: the laws the run uses are the design's.
+    let (outer, cur) = match designed {
+        None => (outer, cur),
+        Some(d) => match f.reference.kind {
+            ReferenceKind::Speed => (d.speed.reaching.into(), d.current_speed.into()),
+            ReferenceKind::Position => (d.position.reaching.into(), d.current_position.into()),
+        },
     };
     let meta = RunMeta {
         name: f.name.clone(),

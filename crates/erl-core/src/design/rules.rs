@@ -1,0 +1,224 @@
+//! The design rules, one function each, in SI units (docs/gain-design.md
+//! gives the reasoning of every rule; its section numbers are cited here).
+//!
+//! Each function is pure and cheap; none is called from the control step.
+
+use crate::math;
+use crate::motor::MotorModel;
+use crate::observer::{ObserverSettings, ObserverState};
+
+/// Largest rated slip a nameplate may show (1 − n_p·n/(60 f)).
+pub const SLIP_MAX: f32 = 0.15;
+
+/// Relative uncertainty of the back-EMF, coupling and resistive voltages that
+/// the current loops' switching gain must cover (k ≥ |d|, §3).
+pub const VOLTAGE_UNCERTAINTY: f32 = 0.5;
+
+/// Inside-the-layer gain of the d-axis loop in speed mode, as a fraction of
+/// the deadbeat gain σL_s/T_s, when nothing asks for more (§4).
+pub const RHO_D: f32 = 1.0;
+/// The largest ρ the dead-time rule may raise a loop to: a margin of 4/3 to
+/// the sampled loop's stability limit ρ = 2 (§4).
+pub const RHO_MAX: f32 = 1.5;
+/// The steady current offset the dead time's voltage error may leave inside
+/// a layer, as a fraction of i_sd* (§4).
+pub const FLUX_OFFSET: f32 = 0.01;
+/// The same for the q-axis loop in speed mode (§4).
+pub const RHO_Q: f32 = 0.65;
+/// The same for both loops in position mode (§4).
+pub const RHO_POSITION: f32 = 0.5;
+
+/// The ERL's far-field fraction δ₀ of every loop (the paper's 0.01).
+pub const DELTA0: f32 = 0.01;
+/// The outer loops' ERL α (1/(rad/s)²) and p: the paper's 3 and 2 (§6).
+pub const OUTER_ALPHA: f32 = 3.0;
+/// The ERL exponent p of every loop (the paper's 2).
+pub const P: u32 = 2;
+
+/// Observer bandwidth times the sample period (§5).
+pub const OBSERVER_BANDWIDTH_T_S: f32 = 0.08;
+
+/// RMS torque noise the speed feedback may produce from the speed-estimate
+/// noise, as a fraction of rated torque (§6).
+pub const TORQUE_NOISE_FRACTION: f32 = 0.025;
+/// Largest |k_Ω|·T_outer: the surface's pole stays at a fifth of the outer
+/// loop's rate (§6).
+pub const K_OMEGA_T_S_MAX: f32 = 0.2;
+/// Smallest |k_Ω| (1/s) that recovers a load dip within 100 ms (three time
+/// constants).
+pub const K_OMEGA_MIN: f32 = 30.0;
+/// β/δ₀ as a fraction of the acceleration the torque limit gives (§6).
+pub const BETA_FRACTION: f32 = 0.4;
+/// The switching term's gain inside the speed layer, β/ε_Ω, as a fraction
+/// of |k_Ω| (§6).
+pub const BETA_LAYER_FRACTION: f32 = 0.005;
+/// The speed layer holds at least this many RMS speed-estimate noises (§6).
+pub const EPSILON_NOISE_RATIO: f32 = 10.0;
+/// λ as a fraction of the largest λ whose braking cannot overshoot (§7).
+pub const LAMBDA_MARGIN: f32 = 0.9;
+
+/// Pole pairs and rated slip from the supply frequency `f` (Hz) and the rated
+/// speed `rpm`: n_p = ⌊60 f / n⌋, the largest whose synchronous speed
+/// 60 f / n_p is not below the rated speed; `None` when the slip is not in
+/// (0, [`SLIP_MAX`]] (a speed at or above a synchronous speed, or too far
+/// below it), §1.
+pub fn pole_pairs(f: f32, rpm: f32) -> Option<(u32, f32)> {
+    let ratio = 60.0 * f / rpm;
+    if !(1.0..=64.0).contains(&ratio) {
+        return None;
+    }
+    let n_p = ratio as u32;
+    let slip = 1.0 - n_p as f32 * rpm / (60.0 * f);
+    (slip > 1e-4 && slip <= SLIP_MAX).then_some((n_p, slip))
+}
+
+/// Rated magnetizing current (A, peak): the no-load stator current of the
+/// T-equivalent circuit at the rated phase voltage `v_phase` (V, peak) and
+/// supply frequency `omega_e` (rad/s): |V|/|R_s + jω_e L_s| (§2).
+pub fn magnetizing_current(m: &MotorModel, v_phase: f32, omega_e: f32) -> f32 {
+    let r = m.params.r_s;
+    let x = omega_e * m.params.l_s;
+    v_phase / math::sqrt(r * r + x * x)
+}
+
+/// The d-current reference (A): the magnetizing current, limited so that at
+/// least as much current is left for the torque, i_sd ≤ i_max/√2 (§2).
+pub fn i_sd_reference(i_m: f32, i_max: f32) -> f32 {
+    math::min(i_m, i_max * core::f32::consts::FRAC_1_SQRT_2)
+}
+
+/// The torque-current limit (A) that keeps |i_s| ≤ `i_max` with `i_sd` (§2).
+pub fn i_sq_limit(i_max: f32, i_sd: f32) -> f32 {
+    math::sqrt(i_max * i_max - i_sd * i_sd)
+}
+
+/// The bound |d| (V) of what the equivalent control (32)–(33) gets wrong at
+/// rated speed: [`VOLTAGE_UNCERTAINTY`] of the back-EMF `e_rated`, the
+/// coupling σL_s·ω_s·i_max and the resistive drop R_eq·i_max, plus the dead
+/// time's mean voltage error (4/π)·u_dc·t_d/T_s, which no model term
+/// carries (§3).
+pub fn current_disturbance(
+    m: &MotorModel,
+    e_rated: f32,
+    omega_s: f32,
+    i_max: f32,
+    u_dc: f32,
+    dead_time: f32,
+    t_s: f32,
+) -> f32 {
+    let model = e_rated + m.sigma_l_s * omega_s * i_max + m.r_eq * i_max;
+    VOLTAGE_UNCERTAINTY * model + dead_time_voltage(u_dc, dead_time, t_s)
+}
+
+/// The current one period at the full voltage `v_max` (V) moves (A):
+/// v_max·T_s/σL_s (§4).
+pub fn current_per_period(m: &MotorModel, v_max: f32, t_s: f32) -> f32 {
+    v_max * t_s / m.sigma_l_s
+}
+
+/// The current loops' ERL α (1/A²): N(S) leaves 1 by more than 1 − e^(−1/2)
+/// only beyond the current one full-voltage period moves, α = 1/(2ΔI²) (§4).
+pub fn current_alpha(delta_i: f32) -> f32 {
+    0.5 / (delta_i * delta_i)
+}
+
+/// The dead time's mean voltage error (V, phase peak): (4/π)·u_dc·t_d/T_s,
+/// the fundamental of a phase voltage that loses u_dc·t_d/T_s against the
+/// sign of its current (§3).
+pub fn dead_time_voltage(u_dc: f32, dead_time: f32, t_s: f32) -> f32 {
+    4.0 / core::f32::consts::PI * u_dc * dead_time / t_s
+}
+
+/// ρ of a current loop whose base value is `base`: inside the layer the
+/// loop is proportional, so a voltage error `v_dead` the model does not
+/// carry leaves an offset v_dead/(ρ·σL_s/T_s) in the current (in i_sd the
+/// flux's, in i_sq the torque's, which the position loop has no integral to
+/// remove); ρ is raised from `base` until that offset is
+/// [`FLUX_OFFSET`]·i_sd*, at most to [`RHO_MAX`] (§4).
+pub fn rho(base: f32, m: &MotorModel, v_dead: f32, i_sd: f32, t_s: f32) -> f32 {
+    let deadbeat = m.sigma_l_s / t_s;
+    let need = v_dead / (FLUX_OFFSET * i_sd * deadbeat);
+    math::max(base, math::min(need, RHO_MAX))
+}
+
+/// Boundary-layer width ε (A) that gives the inside-the-layer gain
+/// k/ε = ρ·σL_s/T_s (§4).
+pub fn current_epsilon(m: &MotorModel, k: f32, rho: f32, t_s: f32) -> f32 {
+    k * t_s / (rho * m.sigma_l_s)
+}
+
+/// The observer bandwidth ω_o (rad/s) at the period `t_s` (§5).
+pub fn observer_bandwidth(t_s: f32) -> f32 {
+    OBSERVER_BANDWIDTH_T_S / t_s
+}
+
+/// RMS speed-estimate noise (rad/s) of the observer `obs` from the encoder's
+/// quantization: white position noise of variance q²/12, q = 2π/counts,
+/// through the observer's discrete impulse response from position to Ω̂,
+/// summed over ~40 time constants (§5). `None` if the observer settings are
+/// refused.
+pub fn speed_noise(m: &MotorModel, obs: &ObserverSettings, t_s: f32, counts: u32) -> Option<f32> {
+    let o = obs.try_build(m, t_s).ok()?;
+    let steps = (40.0 / (obs.bandwidth * t_s)) as u32 + 2;
+    let mut st = ObserverState::default();
+    let mut sum = 0.0f32;
+    for k in 0..steps {
+        // A unit position impulse at sample 0: increments +1, then −1.
+        let d = match k {
+            0 => 1.0,
+            1 => -1.0,
+            _ => 0.0,
+        };
+        // The shaft stands still (T_e = 0): what moves Ω̂ is the noise only.
+        o.step(&mut st, d, 0.0);
+        sum += st.omega_now * st.omega_now;
+    }
+    let q = core::f32::consts::TAU / counts as f32;
+    Some(q * math::sqrt(sum / 12.0))
+}
+
+/// k_Ω (1/s, negative): the largest |k_Ω| whose RMS torque noise
+/// J·|k_Ω|·σ_Ω stays at [`TORQUE_NOISE_FRACTION`] of rated torque, capped at
+/// [`K_OMEGA_T_S_MAX`]/T_outer (§6).
+pub fn k_omega(j: f32, sigma_omega: f32, t_rated: f32, t_outer: f32) -> f32 {
+    let noise = TORQUE_NOISE_FRACTION * t_rated / (j * sigma_omega);
+    -math::min(noise, K_OMEGA_T_S_MAX / t_outer)
+}
+
+/// β (rad/s²): the ERL's far-field rate β/δ₀ is [`BETA_FRACTION`] of the
+/// acceleration `a_max` = T_max/J (§6).
+pub fn beta(a_max: f32) -> f32 {
+    BETA_FRACTION * DELTA0 * a_max
+}
+
+/// ε_Ω (rad/s): β/ε_Ω = [`BETA_LAYER_FRACTION`]·|k_Ω|, at least
+/// [`EPSILON_NOISE_RATIO`]·σ_Ω (§6).
+pub fn speed_epsilon(beta: f32, k_omega: f32, sigma_omega: f32) -> f32 {
+    math::max(
+        beta / (BETA_LAYER_FRACTION * math::abs(k_omega)),
+        EPSILON_NOISE_RATIO * sigma_omega,
+    )
+}
+
+/// The largest λ (1/s) of the surface (38) whose move of `travel` rad cannot
+/// overshoot: accelerating at `a_acc` from rest, the state reaches
+/// S_θ = 0 at e_h with speed λ·e_h; braking at `a_dec` from there stops
+/// within e_h when λ²·e_h ≤ 2·a_dec, which with
+/// (λe_h)² = 2·a_acc·(travel − e_h) gives
+/// λ² ≤ 2·a_dec·(a_dec + a_acc)/(a_acc·travel) (§7).
+pub fn lambda_max(a_acc: f32, a_dec: f32, travel: f32) -> f32 {
+    math::sqrt(2.0 * a_dec * (a_dec + a_acc) / (a_acc * travel))
+}
+
+/// k_θ (A): b·k_θ > |d| for a disturbance up to the load `t_load` plus the
+/// full torque `t_max` of a wrong equivalent control, (T_max + T_L)/K_t (§7).
+pub fn k_theta(t_max: f32, t_load: f32, k_t: f32) -> f32 {
+    (t_max + t_load) / k_t
+}
+
+/// ε_θ (rad/s): the position loop's inside-the-layer gain b·k_θ/ε_θ equals
+/// the speed loop's |k_Ω|, the same noise limit on the same speed estimate
+/// (§7).
+pub fn position_epsilon(b: f32, k_theta: f32, k_omega: f32) -> f32 {
+    b * k_theta / math::abs(k_omega)
+}

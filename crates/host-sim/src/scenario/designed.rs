@@ -1,0 +1,156 @@
+//! `[controller] gains = "designed"`: the controller's gains from
+//! [`erl_core::design`] instead of the file's gain tables.
+//!
+//! The design's inputs: the motor is `[controller.motor]` (what the
+//! controller believes; its `psi_r_ref` is replaced by the designed flux),
+//! the nameplate and the duty are `[controller.design]`, and the board is
+//! what the scenario already says: the bus from `[plant.dc_link]`, the period
+//! and the delay from `[sampling]`, the encoder counts from
+//! `controller.encoder_counts_per_rev` or `[plant.encoder]`, the sensor
+//! noise from `[plant.current_sensor]`, the dead time from
+//! `[plant.inverter]`, the voltage circle from `[controller.voltage_limit]`
+//! and the fault limits from `[controller.limits]`. The laws stay the
+//! file's (`speed_law`, `current_law`); so do the keys the design does not
+//! set (load compensation, flux model, modulator, calibration).
+
+use erl_core::design::{self, Board, Duty, Nameplate};
+use erl_core::{ComputationDelay, DriveSettings, VoltageLimit};
+use im_plant::plant::DcLink;
+use serde::Deserialize;
+
+use super::schema::ScenarioFile;
+use super::validate::PlantParts;
+use super::{ScenarioError, err};
+
+/// Where the gains come from.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum GainsKind {
+    /// The file's gain tables (the default).
+    #[default]
+    File,
+    /// [`erl_core::design`] from the motor, `[controller.design]` and the
+    /// board.
+    Designed,
+}
+
+/// `[controller.design]`: the nameplate (the keys of the issue's
+/// `[nameplate]`) and what the design is for.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignSection {
+    /// Rated output power (W).
+    pub power: f32,
+    /// Rated line-to-line voltage (V RMS).
+    pub voltage: f32,
+    /// Rated current (A RMS).
+    pub current: f32,
+    /// Rated frequency (Hz).
+    pub frequency: f32,
+    /// Rated speed (rpm).
+    pub speed: f32,
+    /// The inverter's continuous current limit (A peak); default
+    /// `limits.i_phase_max`/1.5.
+    pub i_max: Option<f32>,
+    /// Design load, fraction of rated torque (default 2/3).
+    pub load: Option<f32>,
+    /// Largest position move (rad; default 480° in rad).
+    pub travel: Option<f32>,
+}
+
+impl DesignSection {
+    /// The nameplate part.
+    pub fn nameplate(&self) -> Nameplate {
+        Nameplate {
+            power: self.power,
+            voltage: self.voltage,
+            current: self.current,
+            frequency: self.frequency,
+            speed: self.speed,
+        }
+    }
+}
+
+/// The designed settings for the file, or `None` when its gains are the
+/// file's. The error names the design input by its key.
+pub(super) fn settings(
+    source: &str,
+    f: &ScenarioFile,
+    parts: &PlantParts,
+) -> Result<Option<DriveSettings>, ScenarioError> {
+    let c = &f.controller;
+    if c.gains == GainsKind::File {
+        return Ok(None);
+    }
+    let Some(d) = c.design else {
+        return Err(err(
+            source,
+            "controller.design",
+            "gains = \"designed\" needs the nameplate: power, voltage, current, frequency, speed",
+        ));
+    };
+    let t_s = f.sampling.t_s as f32;
+    let file = c.settings(t_s);
+    let u_dc = match parts.plant.dc_link {
+        DcLink::Stiff(u) => u,
+        DcLink::Capacitor { u_source, .. } => u_source,
+    } as f32;
+    let enc = parts.encoder;
+    let counts = c
+        .encoder_counts_per_rev
+        .unwrap_or(enc.lines * if enc.quadrature { 4 } else { 1 });
+    let s = &parts.current_sensors[0];
+    let board = Board {
+        u_dc,
+        i_max: d.i_max.unwrap_or(file.limits.i_phase_max / 1.5),
+        t_s,
+        delay: if f.sampling.mode.delayed() {
+            ComputationDelay::OnePeriod
+        } else {
+            ComputationDelay::None
+        },
+        encoder_counts_per_rev: counts,
+        current_noise_rms: (s.noise_rms / s.gain) as f32,
+        voltage_fraction: match file.voltage_limit {
+            VoltageLimit::DPriority { fraction } => fraction,
+            VoltageLimit::Hexagon => 1.0,
+        },
+        dead_time: parts.inverter.dead_time as f32,
+        limits: file.limits,
+    };
+    let duty = Duty {
+        load: d.load.unwrap_or(Duty::DEFAULT.load),
+        travel: d.travel.unwrap_or(Duty::DEFAULT.travel),
+    };
+    let designed =
+        design::design_with(&file.motor, &d.nameplate(), &board, &duty).map_err(|e| {
+            let p = e.param();
+            let key = match p.path.segments().first() {
+                Some(&"nameplate") | Some(&"duty") => {
+                    format!("controller.design.{}", p.path.name())
+                }
+                Some(&"motor") => format!("controller.{}", p.path),
+                _ => format!("controller.design ({})", p.path),
+            };
+            err(source, key, e.to_string())
+        })?;
+    let mut out = designed.settings;
+    // The file's laws and the keys the design leaves alone.
+    out.speed_law = file.speed_law;
+    out.current_law = file.current_law;
+    out.outer_decimation = file.outer_decimation;
+    out.load = file.load;
+    out.flux = file.flux;
+    out.svm = file.svm;
+    out.reference_derivative = file.reference_derivative;
+    out.calibration_samples = file.calibration_samples;
+    out.magnetized_fraction = file.magnetized_fraction;
+    if out.outer_decimation != 1 {
+        return Err(err(
+            source,
+            "controller.outer_decimation",
+            "gains = \"designed\" designs for the outer loop at every period: 1",
+        ));
+    }
+    Ok(Some(out))
+}
