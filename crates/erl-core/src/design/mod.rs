@@ -370,8 +370,12 @@ pub fn design_with(
     let delta_i = rules::current_per_period(&m, v_max, t_s);
     let alpha_i = rules::current_alpha(delta_i);
     let current = |rho: f32| {
-        ReachingLawSettings::erl(k_i, rules::DELTA0, alpha_i, rules::P)
-            .with_boundary_layer(rules::current_epsilon(&m, k_i, rho, t_s))
+        ReachingLawSettings::erl(k_i, rules::DELTA0, alpha_i, rules::P).with_boundary_layer(
+            math::max(
+                rules::current_epsilon(&m, k_i, rho, t_s),
+                rules::EPSILON_NOISE_RATIO * board.current_noise_rms,
+            ),
+        )
     };
 
     // §5: observer and the speed-estimate noise.

@@ -52,7 +52,8 @@ pub const BETA_FRACTION: f32 = 0.4;
 /// The switching term's gain inside the speed layer, β/ε_Ω, as a fraction
 /// of |k_Ω| (§6).
 pub const BETA_LAYER_FRACTION: f32 = 0.005;
-/// The speed layer holds at least this many RMS speed-estimate noises (§6).
+/// Every layer holds at least this many RMS noises of its measurement: the
+/// speed estimate's (§6), the current sensor's (§4).
 pub const EPSILON_NOISE_RATIO: f32 = 10.0;
 /// λ as a fraction of the largest λ whose braking cannot overshoot (§7).
 pub const LAMBDA_MARGIN: f32 = 0.9;

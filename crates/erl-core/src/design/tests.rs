@@ -219,6 +219,19 @@ fn lambda_max_is_the_overshoot_boundary() {
 }
 
 #[test]
+fn a_noisy_current_sensor_widens_the_current_layers() {
+    let mut b = Board::PAPER;
+    b.current_noise_rms = 0.5; // 10σ = 5 A, above the 1.8–3.6 A the gain rule gives
+    let s = design(&MotorParams::PAPER, &Nameplate::PAPER, &b).unwrap();
+    for r in [s.current_speed.reaching_d, s.current_position.reaching_q] {
+        assert_eq!(
+            r.switching,
+            crate::reaching::Switching::Saturation { epsilon: 5.0 }
+        );
+    }
+}
+
+#[test]
 fn observer_bandwidth_is_a_fixed_fraction_of_the_rate() {
     assert!(close(rules::observer_bandwidth(2e-4), 400.0, 1e-6));
 }
