@@ -60,6 +60,7 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod commission;
 pub mod control;
 pub mod current;
 pub mod drive;

@@ -1,0 +1,161 @@
+//! Self-commissioning: the motor's parameters identified through the drive's
+//! own inverter and sensors.
+//!
+//! # Stages
+//! At standstill ([`standstill`]): DC levels along one axis give the stator
+//! resistance, the inverter's voltage error, the magnetizing curve with its
+//! saturation and the rotor resistance; a high-frequency injection gives the
+//! transient inductance. The parameters are those of the inverse-Γ model
+//! (R_s, L_σ = σL_s, R_R = (L_m/L_r)²R_r, L_M = L_m²/L_r), the set a stator-side
+//! test can identify; the T model's split of the leakage between stator and
+//! rotor cannot be observed from the terminals and is not needed by the
+//! rotor-flux-oriented controller.
+//!
+//! Every stage runs one step per PWM period, has a time limit, checks what it
+//! sees and stops with an [`IdError`] naming the stage and the reason; the
+//! drive's protection stays active throughout.
+
+pub mod fit;
+pub mod standstill;
+
+use core::fmt;
+
+/// A commissioning stage, as errors and progress name it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// The nameplate's consistency.
+    Nameplate,
+    /// DC levels: R_s, the inverter's error, the magnetizing curve, R_R.
+    DcLevels,
+    /// High-frequency injection: L_σ.
+    Inductance,
+}
+
+impl Stage {
+    /// The stage's name in messages.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Nameplate => "nameplate",
+            Self::DcLevels => "dc-levels",
+            Self::Inductance => "inductance",
+        }
+    }
+}
+
+/// Why a stage stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reason {
+    /// The voltage reached its limit with almost no current: the motor is not
+    /// connected, or phase a is open.
+    NoCurrent,
+    /// Phases b and c do not share the return current: one is open or the
+    /// motor is unbalanced.
+    PhaseUnbalanced,
+    /// The stage did not settle within its time limit.
+    Timeout,
+    /// The result is outside what a motor of this nameplate can have.
+    Implausible,
+    /// The test current does not reach the rated flux.
+    FluxNotReached,
+}
+
+impl Reason {
+    /// The reason in words.
+    pub const fn text(self) -> &'static str {
+        match self {
+            Self::NoCurrent => {
+                "no current at the voltage limit: motor not connected or phase a open"
+            }
+            Self::PhaseUnbalanced => "phases b and c do not share the current: a phase is open",
+            Self::Timeout => "did not settle within the time limit",
+            Self::Implausible => "implausible result",
+            Self::FluxNotReached => "the test current does not reach the rated flux",
+        }
+    }
+}
+
+/// A stage stopped: which, why, and the value that decided it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IdError {
+    /// The stage.
+    pub stage: Stage,
+    /// Why.
+    pub reason: Reason,
+    /// The value that decided it (the unit of the check).
+    pub value: f32,
+}
+
+impl IdError {
+    /// An error of `stage`.
+    pub const fn new(stage: Stage, reason: Reason, value: f32) -> Self {
+        Self {
+            stage,
+            reason,
+            value,
+        }
+    }
+}
+
+impl fmt::Display for IdError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.stage.name(), self.reason.text())
+    }
+}
+
+/// The operating point of rated flux on the identified curve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RatedFlux {
+    /// Main flux ψ_M at rated voltage and frequency, no load (Wb).
+    pub psi_m: f32,
+    /// The magnetizing current there (A, peak).
+    pub i_m: f32,
+    /// The secant inductance L_M = ψ_M/i_M there (H).
+    pub l_m: f32,
+}
+
+/// The no-load point at the rated phase voltage `v_peak` (V, peak) and
+/// electrical frequency `omega` (rad/s) on the curve of `r`: the ψ_M for which
+/// |(R_s + jωL_σ)·i_M(ψ_M) + jω·ψ_M| = v_peak, with i_M(ψ_M) interpolated
+/// linearly between the curve's points (and from the origin to the first).
+/// `Err(FluxNotReached)` when the point lies above the curve's last point.
+pub fn rated_flux(
+    r: &standstill::StandstillResult,
+    v_peak: f32,
+    omega: f32,
+) -> Result<RatedFlux, IdError> {
+    let n = r.points;
+    let volts = |psi: f64, i: f64| {
+        let re = f64::from(r.r_s) * i;
+        let im = f64::from(omega) * (f64::from(r.l_sigma) * i + psi);
+        libm::sqrt(re * re + im * im)
+    };
+    let target = f64::from(v_peak);
+    let (mut prev_i, mut prev_psi) = (0.0f64, 0.0f64);
+    for k in 0..n {
+        let (i1, psi1) = (f64::from(r.curve_i[k]), f64::from(r.curve_psi[k]));
+        if volts(psi1, i1) >= target {
+            // Bisection on the chord: the voltage grows along it.
+            let (mut lo, mut hi) = (0.0f64, 1.0f64);
+            for _ in 0..60 {
+                let m = 0.5 * (lo + hi);
+                let v = volts(prev_psi + m * (psi1 - prev_psi), prev_i + m * (i1 - prev_i));
+                if v < target { lo = m } else { hi = m }
+            }
+            let m = 0.5 * (lo + hi);
+            let psi = prev_psi + m * (psi1 - prev_psi);
+            let i = prev_i + m * (i1 - prev_i);
+            return Ok(RatedFlux {
+                psi_m: psi as f32,
+                i_m: i as f32,
+                l_m: (psi / i) as f32,
+            });
+        }
+        prev_i = i1;
+        prev_psi = psi1;
+    }
+    Err(IdError::new(
+        Stage::DcLevels,
+        Reason::FluxNotReached,
+        prev_psi as f32,
+    ))
+}

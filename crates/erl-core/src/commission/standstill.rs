@@ -1,0 +1,650 @@
+//! The standstill stages: the stator resistance and the inverter's voltage
+//! error from DC levels, the magnetizing curve and the rotor resistance from
+//! the transients between the levels, and the transient inductance from a
+//! high-frequency injection.
+//!
+//! # The injection
+//! All current is driven along the α axis (phase a against b and c): the field
+//! pulsates and a rotor at rest feels no net torque. A PI in the stationary
+//! frame holds i_α at the level and i_β at zero; its gains come from the
+//! nameplate's impedance base until the inductance is known (a loop at
+//! ω_c ≤ 2π·50 rad/s tolerates a factor of three in either guess).
+//!
+//! # What the levels give (the inverse-Γ model, R_s, L_σ, L_M(ψ), R_R)
+//! The level currents I_k = k·I_max/n all have one sign, so the inverter's
+//! error (dead time, device drops) is one constant c in α. In the steady
+//! state of a level the stator voltage is v̄_k = R_s·Ī_k + c: the slope of the
+//! line through the levels is R_s, the intercept is c, and the offset cancels.
+//! Between two levels the stator flux moves by
+//!
+//! Δψ_s = ∫(v − R_s·i − g_k) dt,   g_k = v̄_k − R_s·Ī_k (the level's own c),
+//!
+//! of which L_σ·ΔI is leakage and the rest the main flux, Δψ_M: summed from
+//! zero current they give the magnetizing curve ψ_M(I) point by point, with
+//! saturation. The main flux follows dψ_M/dt = R_R·(i_s − i_M(ψ_M)); on the
+//! chord between two points of the curve this is a first-order lag of time
+//! constant τ = L_inc/R_R, L_inc = Δψ_M/ΔI. The lag is measured without a
+//! curve fit, by first moments: for a step-like x from x₀ to x₁,
+//! M(x) = ∫(x₁ − x) dt/(x₁ − x₀) is its mean rise time, M(ψ_M) = M(i) + τ,
+//! and M(ψ_s)·Δψ_s = L_σ·ΔI·M(i) + Δψ_M·M(ψ_M). So R_R = L_inc/τ on every
+//! chord; their spread is the stage's repeatability.
+//!
+//! # The transient inductance
+//! At the level nearest half the test current a sinusoidal voltage of
+//! frequency f_h = f_s/20 rides on the PI's output. With the voltage V_k held
+//! over [t_k, t_{k+1}] and the currents sampled at the period boundaries, an
+//! R–L branch obeys V_k = R·(i_k + i_{k+1})/2 + L·(i_{k+1} − i_k)/T_s, whose
+//! phasors give Z = V/I = e^{jωT/2}·[R·cos(ωT/2) + j(2L/T)·sin(ωT/2)]:
+//! L = Im(Z·e^{−jωT/2})·T/(2 sin(ωT/2)). At f_h the rotor branch is nearly
+//! its resistance R_R; the small reactive part it adds, L_M·R_R²/(R_R² +
+//! ω²L_M²), is removed once R_R and L_M are known. The current never changes
+//! sign, so the inverter's error stays constant and has no component at f_h.
+
+use super::fit::{LineFit, LockIn, divide};
+use super::{IdError, Reason, Stage};
+use crate::error::{ParamError, positive, require};
+use crate::math;
+use crate::transforms::{Abc, AlphaBeta, clarke};
+
+/// The most DC levels a run can hold.
+pub const LEVELS_MAX: usize = 10;
+
+/// Settings of the standstill stages, from the nameplate and the board.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StandstillSettings {
+    /// Sample period T_s (s).
+    pub t_s: f32,
+    /// The largest test current (A, peak on phase a): √2 × the rated RMS
+    /// current, or the board's continuous limit if lower.
+    pub i_max: f32,
+    /// Impedance base (Ω): rated phase voltage over rated current.
+    pub z_base: f32,
+    /// Rated electrical angular frequency (rad/s).
+    pub omega_rated: f32,
+    /// Number of DC levels, 4..=[`LEVELS_MAX`].
+    pub levels: u32,
+    /// The longest a level may take to settle (s).
+    pub level_timeout: f32,
+    /// The voltage the PI may use (V, αβ magnitude).
+    pub v_max: f32,
+}
+
+/// Validated settings, with the derived constants.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StandstillPlan {
+    s: StandstillSettings,
+    /// The guessed leakage inductance (H) the PI is tuned for.
+    l_guess: f32,
+    kp: f32,
+    ki_t_s: f32,
+    window: u32,
+    timeout_steps: u32,
+    hf_omega_t: f32,
+    hf_steps: u32,
+}
+
+impl StandstillSettings {
+    /// Validates the settings and derives the plan.
+    pub fn try_build(&self) -> Result<StandstillPlan, ParamError> {
+        let t_s = positive("t_s", self.t_s)?;
+        positive("i_max", self.i_max)?;
+        let z_base = positive("z_base", self.z_base)?;
+        let omega_rated = positive("omega_rated", self.omega_rated)?;
+        let levels = self.levels;
+        if !(4..=LEVELS_MAX as u32).contains(&levels) {
+            return Err(ParamError::new(
+                "levels",
+                levels as f32,
+                "an integer in 4..=10",
+            ));
+        }
+        let level_timeout = positive("level_timeout", self.level_timeout)?;
+        positive("v_max", self.v_max)?;
+        require(
+            "t_s",
+            t_s,
+            t_s <= 1e-3,
+            "at most 1 ms (the injection runs at f_s/20)",
+        )?;
+        // The guesses: leakage 0.1 pu, resistance 0.03 pu.
+        let l_guess = 0.1 * z_base / omega_rated;
+        let r_guess = 0.03 * z_base;
+        let omega_c = math::min(core::f32::consts::TAU * 50.0, 1.0 / (20.0 * t_s));
+        let window = math::max(0.05 / t_s, 10.0) as u32;
+        Ok(StandstillPlan {
+            s: *self,
+            l_guess,
+            kp: omega_c * l_guess,
+            ki_t_s: omega_c * r_guess * t_s,
+            window,
+            timeout_steps: (level_timeout / t_s) as u32,
+            hf_omega_t: core::f32::consts::TAU / 20.0,
+            // 100 periods of the injection.
+            hf_steps: 2000,
+        })
+    }
+}
+
+impl StandstillPlan {
+    /// The target current of level `k` (0-based, A).
+    pub fn level_current(&self, k: usize) -> f32 {
+        self.s.i_max * (k + 1) as f32 / self.s.levels as f32
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &StandstillSettings {
+        &self.s
+    }
+}
+
+/// The sums of one DC level, from the sample its target was set.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct LevelSums {
+    n: f64,
+    /// Σ V_k (V), the voltage applied over interval k.
+    sv: f64,
+    /// Σ (k + ½)·V_k.
+    skv: f64,
+    /// Σ i_k (A), the interval's mean current.
+    si: f64,
+    /// Σ (k + ½)·i_k.
+    ski: f64,
+}
+
+impl LevelSums {
+    fn add(&mut self, v: f64, i: f64) {
+        let k = self.n + 0.5;
+        self.n += 1.0;
+        self.sv += v;
+        self.skv += k * v;
+        self.si += i;
+        self.ski += k * i;
+    }
+
+    /// The mean rise time of the voltage above its final value `v_end`
+    /// (steps): for an exponential tail, its time constant.
+    fn voltage_moment(&self, v_end: f64) -> Option<f64> {
+        let area = self.sv - self.n * v_end;
+        if !(area.abs() > 1e-9 * self.n * v_end.abs().max(1.0)) {
+            return None;
+        }
+        Some((self.skv - v_end * 0.5 * self.n * self.n) / area)
+    }
+}
+
+/// A finished level: its sums and its final window's means.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Level {
+    sums: LevelSums,
+    /// Mean voltage (V) and current (A) of the final window.
+    v: f64,
+    i: f64,
+}
+
+/// Running means over windows, and the settling test.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Windows {
+    v: f64,
+    i: f64,
+    n: u32,
+    count: u32,
+    last: Option<(f64, f64)>,
+}
+
+impl Windows {
+    /// Adds a sample; at the end of a window returns (previous window's mean
+    /// voltage, this window's means).
+    fn add(&mut self, v: f64, i: f64, len: u32) -> Option<(Option<f64>, f64, f64)> {
+        self.v += v;
+        self.i += i;
+        self.n += 1;
+        if self.n < len {
+            return None;
+        }
+        let n = f64::from(self.n);
+        let (mv, mi) = (self.v / n, self.i / n);
+        let prev = self.last.map(|p| p.0);
+        *self = Self {
+            count: self.count + 1,
+            last: Some((mv, mi)),
+            ..Self::default()
+        };
+        Some((prev, mv, mi))
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    /// Driving level `k` (0-based) to its target.
+    Level(usize),
+    /// Settling at the injection's bias.
+    HfBias,
+    /// Injecting; `rescaled` once the amplitude was set from a first look.
+    Hf { rescaled: bool },
+    /// Back to zero current, then done.
+    Ramp,
+}
+
+/// The running standstill identification.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Standstill {
+    p: StandstillPlan,
+    phase: Phase,
+    /// Steps in the present phase.
+    steps: u32,
+    target: f32,
+    /// The PI's integrators (V).
+    x: AlphaBeta,
+    /// The last sample's α current (A).
+    i_last: f32,
+    sums: LevelSums,
+    win: Windows,
+    levels: [Level; LEVELS_MAX],
+    hf_v: f32,
+    hf_bias: f32,
+    hf_i: LockIn,
+    hf_u: LockIn,
+    hf_k: u32,
+}
+
+/// What the standstill stages measured, before the rated-flux point is
+/// taken from the curve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StandstillResult {
+    /// Stator resistance R_s (Ω).
+    pub r_s: f32,
+    /// The inverter's voltage error along α at the test currents (V): what
+    /// the command adds to R_s·i.
+    pub inverter_error: f32,
+    /// RMS residual of the levels about their line (V): the R_s fit's quality.
+    pub r_s_residual: f32,
+    /// Transient inductance L_σ = σL_s (H), the rotor branch removed.
+    pub l_sigma: f32,
+    /// Resistance of the injection branch at f_h, R_s + R_R (Ω).
+    pub r_hf: f32,
+    /// Rotor resistance R_R of the inverse-Γ model (Ω): the mean over the
+    /// chords of the curve above the first.
+    pub r_r: f32,
+    /// Largest relative deviation of a chord's R_R from the mean.
+    pub r_r_spread: f32,
+    /// The magnetizing curve: level currents (A).
+    pub curve_i: [f32; LEVELS_MAX],
+    /// The main flux ψ_M at each level (Wb).
+    pub curve_psi: [f32; LEVELS_MAX],
+    /// R_R on each chord of the curve (Ω).
+    pub chord_r_r: [f32; LEVELS_MAX],
+    /// Number of points of the curve.
+    pub points: usize,
+}
+
+/// What one step asks of the inverter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Output {
+    /// Apply this voltage (V, αβ).
+    Voltage(AlphaBeta),
+    /// Finished: the inverter may stop.
+    Done(StandstillResult),
+}
+
+impl Standstill {
+    /// Starts at zero current, zero flux.
+    pub fn new(p: StandstillPlan) -> Self {
+        Self {
+            p,
+            phase: Phase::Level(0),
+            steps: 0,
+            target: p.level_current(0),
+            x: AlphaBeta::default(),
+            i_last: 0.0,
+            sums: LevelSums::default(),
+            win: Windows::default(),
+            levels: [Level::default(); LEVELS_MAX],
+            hf_v: 0.0,
+            hf_bias: 0.0,
+            hf_i: LockIn::default(),
+            hf_u: LockIn::default(),
+            hf_k: 0,
+        }
+    }
+
+    /// The stage running now.
+    pub fn stage(&self) -> Stage {
+        match self.phase {
+            Phase::Level(_) => Stage::DcLevels,
+            _ => Stage::Inductance,
+        }
+    }
+
+    /// The α current the PI holds now (A).
+    pub fn target(&self) -> f32 {
+        self.target
+    }
+
+    /// One period: the phase currents `i_abc` sampled now (A, offsets
+    /// removed) and the voltage `v_applied` (V, αβ) that was applied over the
+    /// period ending at this sample.
+    pub fn step(&mut self, i_abc: [f32; 3], v_applied: AlphaBeta) -> Result<Output, IdError> {
+        let i = clarke(Abc::from_array(i_abc));
+        let i_mid = 0.5 * (f64::from(self.i_last) + f64::from(i.alpha));
+        self.i_last = i.alpha;
+        self.steps += 1;
+        let v = f64::from(v_applied.alpha);
+        if self.steps > self.p.timeout_steps {
+            return Err(IdError::new(
+                self.stage(),
+                Reason::Timeout,
+                self.steps as f32,
+            ));
+        }
+        match self.phase {
+            Phase::Level(k) => {
+                self.sums.add(v, i_mid);
+                if let Some((prev, mv, mi)) = self.win.add(v, i_mid, self.p.window) {
+                    self.end_of_window(k, prev, mv, mi, i_abc)?;
+                }
+                self.pi(i)
+            }
+            Phase::HfBias => {
+                if let Some((Some(prev), mv, _)) = self.win.add(v, i_mid, self.p.window)
+                    && self.win.count >= 2
+                    && (mv - prev).abs() < settle_tolerance(mv)
+                {
+                    self.phase = Phase::Hf { rescaled: false };
+                    self.steps = 0;
+                    self.hf_k = 0;
+                    // A first amplitude from the guessed inductance, for a
+                    // ripple of a quarter of the bias.
+                    let omega_h = self.p.hf_omega_t / self.p.s.t_s;
+                    self.hf_v = 0.25 * self.hf_bias * omega_h * self.p.l_guess;
+                }
+                self.pi(i)
+            }
+            Phase::Hf { rescaled } => self.hf(rescaled, i, v_applied),
+            Phase::Ramp => {
+                self.target = 0.0;
+                if self.steps > self.p.window {
+                    return self.finish().map(Output::Done);
+                }
+                self.pi(i)
+            }
+        }
+    }
+
+    /// A level's window ended: is the level steady (the window mean moved
+    /// less than the tolerance, and the level has lasted eight of its own
+    /// time constants)? Then it is kept and the next begins.
+    fn end_of_window(
+        &mut self,
+        k: usize,
+        prev: Option<f64>,
+        mv: f64,
+        mi: f64,
+        i_abc: [f32; 3],
+    ) -> Result<(), IdError> {
+        let Some(prev) = prev else { return Ok(()) };
+        let tau = self.sums.voltage_moment(mv).unwrap_or(0.0).max(0.0);
+        let steady = self.win.count >= 4
+            && (mv - prev).abs() < settle_tolerance(mv)
+            && self.sums.n >= 8.0 * tau;
+        if !steady {
+            return Ok(());
+        }
+        if k == 0 {
+            // Phases b and c share the return current: an open or
+            // unbalanced phase shows here, at the first steady level.
+            let gap = math::abs(i_abc[1] - i_abc[2]);
+            if !(gap <= 0.15 * math::abs(i_abc[0])) {
+                return Err(IdError::new(Stage::DcLevels, Reason::PhaseUnbalanced, gap));
+            }
+        }
+        self.levels[k] = Level {
+            sums: self.sums,
+            v: mv,
+            i: mi,
+        };
+        let n = self.p.s.levels as usize;
+        if k + 1 < n {
+            self.phase = Phase::Level(k + 1);
+            self.target = self.p.level_current(k + 1);
+        } else {
+            self.phase = Phase::HfBias;
+            self.hf_bias = self.p.level_current(n / 2 - 1);
+            self.target = self.hf_bias;
+        }
+        self.steps = 0;
+        self.sums = LevelSums::default();
+        self.win = Windows::default();
+        Ok(())
+    }
+
+    fn hf(&mut self, rescaled: bool, i: AlphaBeta, v: AlphaBeta) -> Result<Output, IdError> {
+        // The sample i_k and the voltage of interval k − 1 (which ended at
+        // it) carry the phases of k and k − 1.
+        let k = self.hf_k;
+        if k >= 1 {
+            let (s, c) = self.hf_phase(k);
+            self.hf_i.add(f64::from(i.alpha), c, s);
+            let (s, c) = self.hf_phase(k - 1);
+            self.hf_u.add(f64::from(v.alpha), c, s);
+        }
+        self.hf_k += 1;
+        if !rescaled && self.hf_k == 101 {
+            // After five periods: the amplitude for a ripple of a quarter of
+            // the bias, and the sums start again.
+            let (re, im) = self.hf_i.phasor();
+            let amp = libm::sqrt(re * re + im * im) as f32;
+            if !(amp > 1e-3 * self.hf_bias) {
+                return Err(IdError::new(Stage::Inductance, Reason::NoCurrent, amp));
+            }
+            self.hf_v = math::min(self.hf_v * 0.25 * self.hf_bias / amp, 0.5 * self.p.s.v_max);
+            self.hf_i = LockIn::default();
+            self.hf_u = LockIn::default();
+            self.hf_k = 0;
+            self.phase = Phase::Hf { rescaled: true };
+        } else if rescaled && self.hf_k > self.p.hf_steps {
+            self.phase = Phase::Ramp;
+            self.steps = 0;
+            self.hf_v = 0.0;
+        }
+        let out = self.pi(i)?;
+        let Output::Voltage(mut v_out) = out else {
+            return Ok(out);
+        };
+        let (_, c) = self.hf_phase(self.hf_k);
+        v_out.alpha += self.hf_v * c as f32;
+        Ok(Output::Voltage(v_out))
+    }
+
+    /// e^(jω_h·k·T_s) as (sin, cos), exact over the 20 samples of a period.
+    fn hf_phase(&self, k: u32) -> (f64, f64) {
+        let a = f64::from(self.p.hf_omega_t) * f64::from(k % 20);
+        (libm::sin(a), libm::cos(a))
+    }
+
+    /// The PI in the stationary frame: α to the target, β to zero, limited
+    /// to the voltage circle (the integrators hold at the limit).
+    fn pi(&mut self, i: AlphaBeta) -> Result<Output, IdError> {
+        let e = AlphaBeta::new(self.target - i.alpha, -i.beta);
+        let v_max = self.p.s.v_max;
+        let v = AlphaBeta::new(
+            self.x.alpha + self.p.kp * e.alpha,
+            self.x.beta + self.p.kp * e.beta,
+        );
+        let m = math::sqrt(v.norm_sq());
+        if m > v_max {
+            // At the limit with almost no current: nothing is connected.
+            if math::abs(i.alpha) < 0.1 * math::abs(self.target) {
+                return Err(IdError::new(self.stage(), Reason::NoCurrent, i.alpha));
+            }
+            return Ok(Output::Voltage(AlphaBeta::new(
+                v.alpha * v_max / m,
+                v.beta * v_max / m,
+            )));
+        }
+        self.x.alpha += self.p.ki_t_s * e.alpha;
+        self.x.beta += self.p.ki_t_s * e.beta;
+        Ok(Output::Voltage(v))
+    }
+
+    /// The results from the levels and the injection.
+    fn finish(&self) -> Result<StandstillResult, IdError> {
+        let n = self.p.s.levels as usize;
+        let t = f64::from(self.p.s.t_s);
+        // R_s and the inverter's error: the line through the levels above
+        // the first (whose current may sit in the inverter's transition).
+        let mut line = LineFit::default();
+        for l in &self.levels[1..n] {
+            line.add(l.i, l.v);
+        }
+        let fit = line
+            .line()
+            .ok_or(IdError::new(Stage::DcLevels, Reason::Implausible, 0.0))?;
+        let r_s = fit.b;
+        // The injection's impedance.
+        let z = divide(self.hf_u.phasor(), self.hf_i.phasor()).ok_or(IdError::new(
+            Stage::Inductance,
+            Reason::NoCurrent,
+            0.0,
+        ))?;
+        let half = 0.5 * f64::from(self.p.hf_omega_t);
+        let (sh, ch) = (libm::sin(half), libm::cos(half));
+        // Z·e^(−jωT/2).
+        let zr = (z.0 * ch + z.1 * sh, z.1 * ch - z.0 * sh);
+        let r_hf = zr.0 / ch;
+        let l_raw = zr.1 * t / (2.0 * sh);
+        let omega_h = f64::from(self.p.hf_omega_t) / t;
+        // The curve depends on L_σ and the correction of L_σ on the curve:
+        // two passes settle both to far below the measurement's accuracy.
+        let mut l_sigma = l_raw;
+        let mut curve = Curve::default();
+        for _ in 0..3 {
+            curve = self.curve(r_s, l_sigma, t)?;
+            let l_inc = curve.l_inc_at(f64::from(self.hf_bias));
+            let rr = curve.r_r;
+            l_sigma = l_raw - l_inc * rr * rr / (rr * rr + omega_h * omega_h * l_inc * l_inc);
+        }
+        let mut out = StandstillResult {
+            r_s: r_s as f32,
+            inverter_error: fit.a as f32,
+            r_s_residual: fit.residual as f32,
+            l_sigma: l_sigma as f32,
+            r_hf: r_hf as f32,
+            r_r: curve.r_r as f32,
+            r_r_spread: curve.spread as f32,
+            curve_i: [0.0; LEVELS_MAX],
+            curve_psi: [0.0; LEVELS_MAX],
+            chord_r_r: [0.0; LEVELS_MAX],
+            points: n,
+        };
+        for k in 0..n {
+            out.curve_i[k] = curve.i[k] as f32;
+            out.curve_psi[k] = curve.psi[k] as f32;
+            out.chord_r_r[k] = curve.chord_r_r[k] as f32;
+        }
+        Ok(out)
+    }
+
+    /// The magnetizing curve and the chords' R_R for given R_s and L_σ.
+    fn curve(&self, r_s: f64, l_sigma: f64, t: f64) -> Result<Curve, IdError> {
+        let n = self.p.s.levels as usize;
+        let mut c = Curve::default();
+        // The inverter's error depends on the current (the dead time's share
+        // falls where the ripple crosses zero): between two levels it is
+        // taken linear in the current, from the last level's steady residual
+        // to this level's. From zero current that is not known (the error
+        // rises steeply near zero), so the first level's flux is not
+        // integrated: the curve starts on the second chord's slope through
+        // the origin (the machine is linear at a sixth of its test current).
+        let (mut psi_s, mut i_prev, mut g_prev) = (0.0, 0.0, 0.0);
+        for (k, l) in self.levels[..n].iter().enumerate() {
+            let s = &l.sums;
+            let g = l.v - r_s * l.i;
+            let d_i = l.i - i_prev;
+            if !(d_i > 0.0) {
+                return Err(IdError::new(
+                    Stage::DcLevels,
+                    Reason::Implausible,
+                    d_i as f32,
+                ));
+            }
+            let slope = (g - g_prev) / d_i;
+            let half_n2 = 0.5 * s.n * s.n;
+            // ∫(v − R_s·i − g(i)) dt and ∫t·(…) dt over the level.
+            let d_psi_s = t * ((s.sv - r_s * s.si) - s.n * g_prev - slope * (s.si - s.n * i_prev));
+            let a_psi = t
+                * t
+                * ((s.skv - r_s * s.ski) - g_prev * half_n2 - slope * (s.ski - i_prev * half_n2));
+            let a_i = t * (s.n * l.i - s.si);
+            let d_psi_m = d_psi_s - l_sigma * d_i;
+            if !(d_psi_m > 0.0) {
+                return Err(IdError::new(
+                    Stage::DcLevels,
+                    Reason::Implausible,
+                    d_psi_m as f32,
+                ));
+            }
+            let tau = (a_psi - l_sigma * a_i) / d_psi_m - a_i / d_i;
+            if k == 1 {
+                // ψ_s(I₁) from the slope of this chord: L_σ + L_inc.
+                psi_s = i_prev * (l_sigma + d_psi_m / d_i);
+                c.psi[0] = i_prev * d_psi_m / d_i;
+            }
+            psi_s += d_psi_s;
+            c.i[k] = l.i;
+            c.psi[k] = psi_s - l_sigma * l.i;
+            c.chord_r_r[k] = if tau > 0.0 { d_psi_m / d_i / tau } else { 0.0 };
+            i_prev = l.i;
+            g_prev = g;
+        }
+        c.n = n;
+        // R_R: the chords above the first (which starts at zero current,
+        // inside the inverter's transition).
+        let chords = &c.chord_r_r[1..n];
+        let mean = chords.iter().sum::<f64>() / chords.len() as f64;
+        if !(mean > 0.0) {
+            return Err(IdError::new(
+                Stage::DcLevels,
+                Reason::Implausible,
+                mean as f32,
+            ));
+        }
+        c.r_r = mean;
+        c.spread = chords
+            .iter()
+            .map(|r| ((r - mean) / mean).abs())
+            .fold(0.0, f64::max);
+        Ok(c)
+    }
+}
+
+/// The magnetizing curve in f64, while the results are computed.
+#[derive(Clone, Copy, Debug, Default)]
+struct Curve {
+    i: [f64; LEVELS_MAX],
+    psi: [f64; LEVELS_MAX],
+    chord_r_r: [f64; LEVELS_MAX],
+    n: usize,
+    r_r: f64,
+    spread: f64,
+}
+
+impl Curve {
+    /// The incremental inductance dψ_M/di (H) of the chord around `i` (A).
+    fn l_inc_at(&self, i: f64) -> f64 {
+        let mut prev = (0.0, 0.0);
+        for k in 0..self.n {
+            let p = (self.i[k], self.psi[k]);
+            if i <= p.0 || k + 1 == self.n {
+                return (p.1 - prev.1) / (p.0 - prev.0);
+            }
+            prev = p;
+        }
+        0.0
+    }
+}
+
+/// The settling tolerance of a window mean of `v` volts: 5 mV, or 0.02 %
+/// of a large voltage.
+fn settle_tolerance(v: f64) -> f64 {
+    0.005f64.max(2e-4 * v.abs())
+}
