@@ -11,10 +11,15 @@
 //! rotor cannot be observed from the terminals and is not needed by the
 //! rotor-flux-oriented controller.
 //!
+//! With the shaft free ([`encoder`]): the field turned slowly checks the
+//! encoder's direction against the phase sequence and its counts per
+//! revolution.
+//!
 //! Every stage runs one step per PWM period, has a time limit, checks what it
 //! sees and stops with an [`IdError`] naming the stage and the reason; the
 //! drive's protection stays active throughout.
 
+pub mod encoder;
 pub mod fit;
 pub mod standstill;
 
@@ -29,6 +34,8 @@ pub enum Stage {
     DcLevels,
     /// High-frequency injection: L_σ.
     Inductance,
+    /// The field turned slowly: the encoder's direction and counts.
+    Encoder,
 }
 
 impl Stage {
@@ -38,6 +45,7 @@ impl Stage {
             Self::Nameplate => "nameplate",
             Self::DcLevels => "dc-levels",
             Self::Inductance => "inductance",
+            Self::Encoder => "encoder",
         }
     }
 }
@@ -57,6 +65,13 @@ pub enum Reason {
     Implausible,
     /// The test current does not reach the rated flux.
     FluxNotReached,
+    /// The field turns and the encoder does not count: the shaft is locked
+    /// or the encoder is not connected.
+    NoCounts,
+    /// The encoder counts backwards against the phase sequence.
+    Reversed,
+    /// The counts per revolution differ from the configured ones.
+    CountsMismatch,
 }
 
 impl Reason {
@@ -70,6 +85,13 @@ impl Reason {
             Self::Timeout => "did not settle within the time limit",
             Self::Implausible => "implausible result",
             Self::FluxNotReached => "the test current does not reach the rated flux",
+            Self::NoCounts => {
+                "the field turns and the encoder does not count: shaft locked or encoder not connected"
+            }
+            Self::Reversed => {
+                "the encoder counts backwards against the phase sequence: swap A and B (or two motor phases)"
+            }
+            Self::CountsMismatch => "the counts per revolution differ from the configured ones",
         }
     }
 }

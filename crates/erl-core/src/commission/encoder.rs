@@ -1,0 +1,281 @@
+//! The encoder stage: the field turned slowly with the shaft free, the
+//! encoder's counts compared with the field's angle.
+//!
+//! # Method
+//! A current vector of the rated magnetizing current turns at ω_f (a tenth of
+//! the rated frequency, reached by a ramp), held by a PI in its own frame.
+//! The rotor follows it as an induction machine does, at ω_f/n_p less the
+//! slip its friction needs. Once the count rate is steady, the counts over
+//! whole field turns give
+//!
+//! counts per revolution ≈ Σcounts · 2π·n_p / Δθ_f,
+//!
+//! and their sign the direction against the phase sequence (a-b-c turning
+//! positive, docs/design.md §3). The slip is not removed: with the shaft free
+//! it is the friction's, a few 10⁻⁴ of ω_f, so the measurement checks the
+//! configured counts (within [`COUNTS_TOLERANCE`]) rather than replacing them;
+//! an index pulse would be needed for an exact count, and the boards' encoder
+//! inputs have none wired.
+
+use super::{IdError, Reason, Stage};
+use crate::error::{ParamError, positive};
+use crate::math;
+use crate::transforms::{Abc, AlphaBeta, Rotation, clarke, inverse_park, park};
+
+/// The measured counts may differ from the configured ones by this fraction.
+pub const COUNTS_TOLERANCE: f32 = 0.01;
+
+/// Settings of the encoder stage.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EncoderCheckSettings {
+    /// Sample period (s).
+    pub t_s: f32,
+    /// The current vector's magnitude (A): the rated magnetizing current.
+    pub i_m: f32,
+    /// The field's final speed ω_f (rad/s, electrical).
+    pub omega_f: f32,
+    /// Pole pairs.
+    pub n_p: u32,
+    /// The encoder's configured counts per revolution.
+    pub counts: u32,
+    /// The PI's plant: transient inductance (H) and resistance (Ω).
+    pub l_sigma: f32,
+    /// Resistance of the current path (Ω).
+    pub r: f32,
+    /// Voltage limit (V).
+    pub v_max: f32,
+    /// Time limit of the whole stage (s).
+    pub timeout: f32,
+}
+
+/// Validated settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EncoderCheckPlan {
+    s: EncoderCheckSettings,
+    kp: f32,
+    ki_t_s: f32,
+    ramp_steps: u32,
+    window: u32,
+    timeout_steps: u32,
+}
+
+impl EncoderCheckSettings {
+    /// Validates and derives the plan.
+    pub fn try_build(&self) -> Result<EncoderCheckPlan, ParamError> {
+        let t_s = positive("t_s", self.t_s)?;
+        positive("i_m", self.i_m)?;
+        positive("omega_f", self.omega_f)?;
+        if self.n_p == 0 {
+            return Err(ParamError::new("n_p", 0.0, "at least 1"));
+        }
+        if self.counts < 4 {
+            return Err(ParamError::new("counts", self.counts as f32, "at least 4"));
+        }
+        let l = positive("l_sigma", self.l_sigma)?;
+        let r = positive("r", self.r)?;
+        positive("v_max", self.v_max)?;
+        let timeout = positive("timeout", self.timeout)?;
+        let omega_c = math::min(1.0 / (10.0 * t_s), 2000.0);
+        Ok(EncoderCheckPlan {
+            s: *self,
+            kp: omega_c * l,
+            ki_t_s: omega_c * r * t_s,
+            ramp_steps: (1.0 / t_s) as u32,
+            window: (0.25 / t_s) as u32,
+            timeout_steps: (timeout / t_s) as u32,
+        })
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    /// The field accelerates to ω_f.
+    Ramp,
+    /// Waiting for a steady count rate.
+    Settle,
+    /// Counting over whole field turns.
+    Measure,
+    /// The field decelerates, then the current goes to zero.
+    Stop,
+}
+
+/// What the encoder stage found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EncoderResult {
+    /// +1 when the counts rise with the a-b-c sequence, −1 when they fall.
+    pub direction: i8,
+    /// The counts per revolution measured (slip not removed).
+    pub counts_measured: f32,
+    /// The configured counts, confirmed.
+    pub counts: u32,
+    /// Mechanical revolutions measured over.
+    pub revolutions: f32,
+}
+
+/// What one step asks of the inverter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EncoderOutput {
+    /// Apply this voltage (V, αβ).
+    Voltage(AlphaBeta),
+    /// Finished.
+    Done(EncoderResult),
+}
+
+/// The running encoder stage.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EncoderCheck {
+    p: EncoderCheckPlan,
+    phase: Phase,
+    steps: u32,
+    total_steps: u32,
+    omega: f32,
+    theta: f32,
+    /// The PI's integrators in the field frame (V).
+    x: [f32; 2],
+    win_counts: i64,
+    win_n: u32,
+    last_rate: Option<f64>,
+    counts: i64,
+    field_angle: f64,
+    result: Option<EncoderResult>,
+}
+
+impl EncoderCheck {
+    /// Starts with the field at rest on α.
+    pub fn new(p: EncoderCheckPlan) -> Self {
+        Self {
+            p,
+            phase: Phase::Ramp,
+            steps: 0,
+            total_steps: 0,
+            omega: 0.0,
+            theta: 0.0,
+            x: [0.0; 2],
+            win_counts: 0,
+            win_n: 0,
+            last_rate: None,
+            counts: 0,
+            field_angle: 0.0,
+            result: None,
+        }
+    }
+
+    /// One period: the phase currents (A, offsets removed) and the encoder
+    /// counts since the last step.
+    pub fn step(&mut self, i_abc: [f32; 3], d_count: i32) -> Result<EncoderOutput, IdError> {
+        let s = self.p.s;
+        self.steps += 1;
+        self.total_steps += 1;
+        if self.total_steps > self.p.timeout_steps {
+            return Err(IdError::new(
+                Stage::Encoder,
+                Reason::Timeout,
+                self.total_steps as f32,
+            ));
+        }
+        match self.phase {
+            Phase::Ramp => {
+                self.omega =
+                    s.omega_f * math::min(self.steps as f32 / self.p.ramp_steps as f32, 1.0);
+                if self.steps >= self.p.ramp_steps {
+                    self.next(Phase::Settle);
+                }
+            }
+            Phase::Settle => {
+                self.win_counts += i64::from(d_count);
+                self.win_n += 1;
+                if self.win_n >= self.p.window {
+                    let rate = self.win_counts as f64 / f64::from(self.win_n);
+                    self.win_counts = 0;
+                    self.win_n = 0;
+                    let expected = f64::from(s.counts) * f64::from(s.omega_f) * f64::from(s.t_s)
+                        / (core::f64::consts::TAU * f64::from(s.n_p));
+                    if let Some(prev) = self.last_rate.replace(rate)
+                        && (rate - prev).abs() <= 0.002 * rate.abs().max(1e-3 * expected)
+                    {
+                        self.check_moving(rate, expected)?;
+                        self.next(Phase::Measure);
+                    }
+                }
+            }
+            Phase::Measure => {
+                self.counts += i64::from(d_count);
+                self.field_angle += f64::from(self.omega) * f64::from(s.t_s);
+                // Four field turns, at least one mechanical revolution.
+                let turns = 4.0f64.max(f64::from(s.n_p));
+                if self.field_angle >= turns * core::f64::consts::TAU {
+                    let measured = self.counts as f64 * core::f64::consts::TAU * f64::from(s.n_p)
+                        / self.field_angle;
+                    self.result = Some(self.verdict(measured)?);
+                    self.next(Phase::Stop);
+                }
+            }
+            Phase::Stop => {
+                let left = 1.0 - self.steps as f32 / self.p.ramp_steps as f32;
+                self.omega = s.omega_f * math::max(left, 0.0);
+                if left <= 0.0
+                    && let Some(r) = self.result
+                {
+                    return Ok(EncoderOutput::Done(r));
+                }
+            }
+        }
+        self.theta = math::wrap_pi(self.theta + self.omega * s.t_s);
+        Ok(EncoderOutput::Voltage(self.pi(i_abc)))
+    }
+
+    fn next(&mut self, phase: Phase) {
+        self.phase = phase;
+        self.steps = 0;
+    }
+
+    /// The rotor turns, the right way, in the settle phase.
+    fn check_moving(&self, rate: f64, expected: f64) -> Result<(), IdError> {
+        if rate.abs() < 0.05 * expected {
+            return Err(IdError::new(Stage::Encoder, Reason::NoCounts, rate as f32));
+        }
+        if rate < 0.0 {
+            return Err(IdError::new(Stage::Encoder, Reason::Reversed, rate as f32));
+        }
+        Ok(())
+    }
+
+    fn verdict(&self, measured: f64) -> Result<EncoderResult, IdError> {
+        let s = self.p.s;
+        let c = f64::from(s.counts);
+        if !((measured - c).abs() <= f64::from(COUNTS_TOLERANCE) * c) {
+            return Err(IdError::new(
+                Stage::Encoder,
+                Reason::CountsMismatch,
+                measured as f32,
+            ));
+        }
+        Ok(EncoderResult {
+            direction: 1,
+            counts_measured: measured as f32,
+            counts: s.counts,
+            revolutions: (self.counts as f64 / c) as f32,
+        })
+    }
+
+    /// The PI in the field's frame: d to the magnetizing current, q to zero.
+    fn pi(&mut self, i_abc: [f32; 3]) -> AlphaBeta {
+        let rot = Rotation::from_angle(self.theta);
+        let i = park(clarke(Abc::from_array(i_abc)), rot);
+        let ramp_down = self.phase == Phase::Stop && self.omega <= 0.0;
+        let i_ref = if ramp_down { 0.0 } else { self.p.s.i_m };
+        let e = [i_ref - i.d, -i.q];
+        let mut v = [self.x[0] + self.p.kp * e[0], self.x[1] + self.p.kp * e[1]];
+        let m = math::sqrt(v[0] * v[0] + v[1] * v[1]);
+        let v_max = self.p.s.v_max;
+        if m > v_max {
+            v = [v[0] * v_max / m, v[1] * v_max / m];
+        } else {
+            self.x[0] += self.p.ki_t_s * e[0];
+            self.x[1] += self.p.ki_t_s * e[1];
+        }
+        // The voltage is applied 1.5 periods later: advance its angle.
+        let ahead = rot.advanced(self.theta, 1.5 * self.omega * self.p.s.t_s);
+        inverse_park(crate::transforms::Dq::new(v[0], v[1]), ahead)
+    }
+}
