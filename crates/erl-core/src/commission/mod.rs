@@ -15,12 +15,16 @@
 //! encoder's direction against the phase sequence and its counts per
 //! revolution.
 //!
+//! In speed control with the gains designed from the electrical parameters
+//! ([`mechanics`]): the inertia and the friction.
+//!
 //! Every stage runs one step per PWM period, has a time limit, checks what it
 //! sees and stops with an [`IdError`] naming the stage and the reason; the
 //! drive's protection stays active throughout.
 
 pub mod encoder;
 pub mod fit;
+pub mod mechanics;
 pub mod standstill;
 
 use core::fmt;
@@ -36,6 +40,8 @@ pub enum Stage {
     Inductance,
     /// The field turned slowly: the encoder's direction and counts.
     Encoder,
+    /// Speed-controlled runs: J and the friction.
+    Mechanics,
 }
 
 impl Stage {
@@ -46,6 +52,7 @@ impl Stage {
             Self::DcLevels => "dc-levels",
             Self::Inductance => "inductance",
             Self::Encoder => "encoder",
+            Self::Mechanics => "mechanics",
         }
     }
 }
