@@ -440,6 +440,7 @@ pub fn mode_name(code: u8) -> &'static str {
         3 => "speed",
         4 => "position",
         5 => "fault",
+        6 => "commissioning",
         _ => "?",
     }
 }

@@ -229,6 +229,8 @@ fn calibrate(cfg: &DriveConfig, st: &mut DriveState, raw: &[f32; 3]) -> Result<(
         st.calibrated = true;
         if st.target.is_some() {
             st.enter_magnetizing();
+        } else if st.commission.is_some() {
+            st.mode = Mode::Commissioning;
         } else {
             st.mode = Mode::Idle;
         }

@@ -51,6 +51,7 @@
 //! [`Controller`]: crate::control::Controller
 
 mod cascade;
+mod commissioning;
 mod config;
 mod encoder;
 mod io;
@@ -59,6 +60,7 @@ mod protection;
 mod settings;
 mod state;
 
+pub use commissioning::{CommissionDone, CommissionStage};
 pub use config::{CurrentCtl, DriveConfig, SpeedCtl};
 pub use io::{Measurements, PositionReference, PwmCommand, SpeedReference, Telemetry};
 pub use settings::{
@@ -294,6 +296,7 @@ impl Drive {
                         }
                     }
                     Mode::Calibrating | Mode::Magnetizing => st.target = Some(target),
+                    Mode::Commissioning => return Err(CommandError::NotIdle),
                     Mode::Speed | Mode::Position => {
                         st.target = Some(target);
                         st.enter_control(target, rpc);
@@ -306,6 +309,7 @@ impl Drive {
                 if st.mode != Mode::Fault {
                     st.mode = Mode::Idle;
                     st.target = None;
+                    st.commission = None;
                 }
                 Ok(())
             }
@@ -342,6 +346,35 @@ impl Drive {
                 Ok(())
             }
         }
+    }
+
+    /// Starts a commissioning stage from idle (calibrating the current
+    /// offsets first if they are not): the stage drives the inverter until it
+    /// finishes or stops, then the drive is idle and
+    /// [`commission_outcome`](Self::commission_outcome) holds what it found
+    /// or why it stopped. A protection fault ends it as in any mode.
+    pub fn commission(&mut self, stage: CommissionStage) -> Result<(), CommandError> {
+        let st = &mut self.st;
+        match st.mode {
+            Mode::Fault => return Err(CommandError::Faulted),
+            Mode::Idle => {}
+            _ => return Err(CommandError::NotIdle),
+        }
+        st.commission = Some(commissioning::CommissionRun::new(stage));
+        st.commission_outcome = None;
+        st.commission_v = Default::default();
+        st.target = None;
+        if st.calibrated {
+            st.mode = Mode::Commissioning;
+        } else {
+            st.enter_calibrating();
+        }
+        Ok(())
+    }
+
+    /// The outcome of the last commissioning stage, once it has ended.
+    pub fn commission_outcome(&self) -> Option<Result<CommissionDone, crate::commission::IdError>> {
+        self.st.commission_outcome
     }
 
     /// Starts directly in `mode` in the magnetized steady state at standstill
@@ -418,6 +451,9 @@ impl Drive {
         let shaft = encoder::read(cfg, st, sensed.count)?;
         let omega = cascade::outer_loop(cfg, st, &sensed, &shaft)?;
         let fbk = cascade::feedback(cfg, st, &sensed, &shaft, omega);
+        if st.mode == Mode::Commissioning {
+            return commissioning::step(cfg, st, &sensed, &shaft);
+        }
         if !st.mode.is_powered() {
             return cascade::inverter_off(cfg, st, &sensed, &fbk);
         }

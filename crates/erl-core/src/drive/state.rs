@@ -1,15 +1,17 @@
 //! The drive's state, the mode entries and the latch.
 
+use super::commissioning::{CommissionDone, CommissionRun};
 use super::io::{PositionReference, SpeedReference};
 use super::phase_open::PhaseOpenState;
 use super::settings::ControlMode;
+use crate::commission::IdError;
 use crate::fault::Fault;
 use crate::irfoc::FluxState;
 use crate::observer::ObserverState;
 use crate::pi::{CurrentPiState, SpeedPiState};
 use crate::speed::SpeedSmcState;
 use crate::time::Instant;
-use crate::transforms::Dq;
+use crate::transforms::{AlphaBeta, Dq};
 
 /// The drive's mode. The integer codes are what host-sim writes in its CSV.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -27,6 +29,9 @@ pub enum Mode {
     Position = 4,
     /// Latched fault, inverter off.
     Fault = 5,
+    /// A commissioning stage drives the inverter
+    /// ([`Drive::commission`](super::Drive::commission)).
+    Commissioning = 6,
 }
 
 impl Mode {
@@ -37,7 +42,10 @@ impl Mode {
 
     /// True when the inverter is switching in this mode.
     pub const fn is_powered(self) -> bool {
-        matches!(self, Self::Magnetizing | Self::Speed | Self::Position)
+        matches!(
+            self,
+            Self::Magnetizing | Self::Speed | Self::Position | Self::Commissioning
+        )
     }
 }
 
@@ -104,6 +112,12 @@ pub struct DriveState {
     pub(super) speed_ref: SpeedReference,
     pub(super) pos_ref: PositionReference,
     pub(super) rec: StepRecord,
+    /// The commissioning stage running or pending calibration.
+    pub(super) commission: Option<CommissionRun>,
+    /// The last commissioning stage's outcome.
+    pub(super) commission_outcome: Option<Result<CommissionDone, IdError>>,
+    /// The voltage (V, αβ) the stage's last two steps realized, newest first.
+    pub(super) commission_v: [AlphaBeta; 2],
 }
 
 impl DriveState {
@@ -144,6 +158,9 @@ impl DriveState {
             speed_ref: SpeedReference::default(),
             pos_ref: PositionReference::default(),
             rec: StepRecord::default(),
+            commission: None,
+            commission_outcome: None,
+            commission_v: [AlphaBeta::default(); 2],
         }
     }
 
@@ -212,6 +229,7 @@ impl DriveState {
             self.fault = Some(fault);
             self.mode = Mode::Fault;
             self.target = None;
+            self.commission = None;
         }
         self.fault_cause_active = true;
         self.fault_quiet = 0;
