@@ -83,8 +83,9 @@ pub mod transforms;
 pub use drive::{
     CLEAR_QUIET_PERIODS, Command, CommandError, CommissionDone, CommissionStage, ComputationDelay,
     ControlMode, CurrentCtl, CurrentLaw, CurrentSensing, Drive, DriveConfig, DriveSettings,
-    LoadCompensation, Measurements, Mode, PositionReference, PwmCommand, ReconfigureError,
-    ReferenceDerivative, SpeedCtl, SpeedLaw, SpeedReference, SpeedSource, Telemetry, VoltageLimit,
+    InverterCompensation, LoadCompensation, Measurements, Mode, PositionReference, PwmCommand,
+    ReconfigureError, ReferenceDerivative, SpeedCtl, SpeedLaw, SpeedReference, SpeedSource,
+    Telemetry, VoltageLimit,
 };
 pub use error::{ParamError, ParamPath};
 pub use fault::{Channel, Fault, FaultKind, FaultLimits, PHASE_OPEN_RATIO, Phase, Trip};

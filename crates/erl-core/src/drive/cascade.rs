@@ -14,7 +14,9 @@ use crate::fault::{FaultKind, Phase, Trip};
 use crate::math;
 use crate::position::PositionInput;
 use crate::speed::{SpeedInput, SpeedOutput, SpeedRealized};
-use crate::transforms::{Abc, Dq, Rotation, clarke, clarke_two_phase, inverse_park, park};
+use crate::transforms::{
+    Abc, AlphaBeta, Dq, Rotation, clarke, clarke_two_phase, inverse_clarke, inverse_park, park,
+};
 
 /// The feedback of this sample in the controller's frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -343,8 +345,24 @@ fn limit_and_modulate(
     let rot_out = f
         .rot
         .advanced(st.flux.theta_s, cfg.advance * st.flux.omega_s);
-    let svm = cfg.svm.modulate(inverse_park(v_lim, rot_out), s.u_dc);
-    let v_realized = park(svm.v_realized, rot_out);
+    let v_ab = inverse_park(v_lim, rot_out);
+    let (svm, v_realized) = match cfg.inverter_comp {
+        None => {
+            let svm = cfg.svm.modulate(v_ab, s.u_dc);
+            (svm, park(svm.v_realized, rot_out))
+        }
+        Some((volts, inv_i0)) => {
+            let e = inverter_error(volts, inv_i0, inverse_park(st.i_ref, rot_out));
+            let svm = cfg.svm.modulate(
+                AlphaBeta::new(v_ab.alpha + e.alpha, v_ab.beta + e.beta),
+                s.u_dc,
+            );
+            let v = svm.v_realized;
+            // What reaches the motor: the modulated voltage less the error.
+            let v_motor = AlphaBeta::new(v.alpha - e.alpha, v.beta - e.beta);
+            (svm, park(v_motor, rot_out))
+        }
+    };
     st.v_applied = v_realized;
     st.v_saturated = svm.saturated || limited;
     (v_realized, svm.duties)
@@ -377,6 +395,16 @@ pub(super) fn advance(
     rec.duties = d;
     rec.s_dq = out.s;
     Ok(PwmCommand::On(d))
+}
+
+/// The inverter's error (V, αβ) for the reference current `i_ref` (A, αβ):
+/// per leg volts·sat(i/i_0) against the current's sign, in αβ
+/// ([`InverterCompensation`](super::InverterCompensation)).
+#[inline(always)]
+pub(super) fn inverter_error(volts: f32, inv_i0: f32, i_ref: AlphaBeta) -> AlphaBeta {
+    let i = inverse_clarke(i_ref);
+    let leg = |x: f32| volts * math::clamp_sym(x * inv_i0, 1.0);
+    clarke(Abc::from_array([leg(i.a), leg(i.b), leg(i.c)]))
 }
 
 /// Limits `v` to the circle of radius `v_max` (V) with d-axis priority: v_d
@@ -439,6 +467,23 @@ mod tests {
         let (v, _) = limit_d_priority(Dq::new(-400.0, -50.0), 300.0);
         assert_eq!(v.d, -300.0);
         assert!(v.q.abs() == 0.0);
+    }
+
+    #[test]
+    fn the_inverter_error_is_four_thirds_of_a_leg_on_phase_a() {
+        // i_a = I, i_b = i_c = −I/2, all beyond i_0: (2/3)(E + E/2 + E/2).
+        let e = inverter_error(3.0, 1.0 / 0.5, AlphaBeta::new(10.0, 0.0));
+        assert!(close(e.alpha, 4.0), "{e:?}");
+        assert!(e.beta.abs() < 1e-5, "{e:?}");
+        // Within the ramp it is linear in the current.
+        let e = inverter_error(3.0, 1.0 / 10.0, AlphaBeta::new(2.0, 0.0));
+        assert!(close(e.alpha, 0.6), "{e:?}");
+        // Along b − c (β): the legs b and c carry ∓√3/2·I, a none.
+        let e = inverter_error(3.0, 1.0 / 0.5, AlphaBeta::new(0.0, 10.0));
+        assert!(
+            e.alpha.abs() < 1e-5 && close(e.beta, 2.0 * 3.0 / 3f32.sqrt()),
+            "{e:?}"
+        );
     }
 
     #[test]

@@ -57,6 +57,8 @@ pub struct DriveConfig {
     pub(super) svm: Svm,
     /// Radius of the d-priority circle per volt of bus, if that limit is on.
     pub(super) v_limit_per_u_dc: Option<f32>,
+    /// The inverter's error per leg (V) and 1/i_0 (1/A), if fed forward.
+    pub(super) inverter_comp: Option<(f32, f32)>,
     /// The current prediction over the computation delay, if there is one.
     pub(super) predictor: Option<CurrentPredictor>,
     /// From the sample to the middle of the period the voltage is applied

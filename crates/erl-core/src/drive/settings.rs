@@ -138,6 +138,32 @@ pub enum VoltageLimit {
     },
 }
 
+/// The inverter's voltage error (dead time, device drops) fed forward.
+///
+/// Each leg loses `volts` against the sign of its current: the dead time's
+/// t_d/T_s·u_dc and the conducting device's drop. The drive adds, per phase,
+/// volts·sat(i*/i_0) to the voltage it modulates, with i* the phase's
+/// *reference* current at the angle the voltage will be applied at (smooth and
+/// noise-free, so the correction does not chatter around zero crossings), and
+/// sat the unit ramp: linear within ±i_0, where the PWM ripple crosses zero
+/// and the error fades, and ±1 beyond. The controllers see the voltage that
+/// reaches the motor, without the correction. Commissioning measures
+/// `volts` at its bus ([`crate::commission`]; the dead time's part scales
+/// with u_dc, the drops do not: it holds for the bus it was measured on).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum InverterCompensation {
+    /// No correction.
+    Off,
+    /// The per-phase error and its transition width.
+    PhaseError {
+        /// The voltage a leg loses at full current (V).
+        volts: f32,
+        /// The current over which the error builds up (A).
+        i_0: f32,
+    },
+}
+
 /// The closed-loop mode the drive runs once magnetized.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -196,6 +222,8 @@ pub struct DriveSettings {
     pub calibration_samples: u32,
     /// Magnetizing ends when ψ̂_rd reaches this fraction of ψ_r* (0, 1).
     pub magnetized_fraction: f32,
+    /// The inverter's voltage error fed forward.
+    pub inverter_compensation: InverterCompensation,
 }
 
 impl DriveSettings {
@@ -229,6 +257,7 @@ impl DriveSettings {
             limits: FaultLimits::PAPER,
             calibration_samples: 1024,
             magnetized_fraction: 0.98,
+            inverter_compensation: InverterCompensation::Off,
         }
     }
 
@@ -349,6 +378,20 @@ impl DriveSettings {
                 Some(f * svm.linear_limit(1.0))
             }
         };
+        let inverter_comp = match self.inverter_compensation {
+            InverterCompensation::Off => None,
+            InverterCompensation::PhaseError { volts, i_0 } => {
+                let volts = require(
+                    "volts",
+                    volts,
+                    (0.0..=50.0).contains(&volts),
+                    "in [0, 50] V",
+                )
+                .within("inverter_compensation")?;
+                let i_0 = positive("i_0", i_0).within("inverter_compensation")?;
+                Some((volts, 1.0 / i_0))
+            }
+        };
         let cpr = self.encoder_counts_per_rev;
         if !(4..=(1 << 30)).contains(&cpr) {
             return Err(ParamError::new(
@@ -400,6 +443,7 @@ impl DriveSettings {
             flux,
             svm,
             v_limit_per_u_dc,
+            inverter_comp,
             predictor: match self.delay {
                 ComputationDelay::None => None,
                 ComputationDelay::OnePeriod => Some(CurrentPredictor::new(&motor, t_s)),

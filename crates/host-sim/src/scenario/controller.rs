@@ -20,7 +20,8 @@ use erl_core::reaching::{ReachingLawSettings, Shape, Switching};
 use erl_core::speed::SpeedSmcSettings;
 use erl_core::svm::SvmSettings;
 use erl_core::{
-    CurrentLaw, DriveSettings, LoadCompensation, ReferenceDerivative, SpeedLaw, VoltageLimit,
+    CurrentLaw, DriveSettings, InverterCompensation, LoadCompensation, ReferenceDerivative,
+    SpeedLaw, VoltageLimit,
 };
 use serde::Deserialize;
 
@@ -69,6 +70,19 @@ pub struct ControllerSection {
     pub calibration_samples: u32,
     /// End of magnetizing, fraction of ψ_r*.
     pub magnetized_fraction: f32,
+    /// The inverter's error fed forward, `{ volts, i_0 }`; absent: off.
+    pub inverter_compensation: Option<InverterCompensationSection>,
+}
+
+/// `[controller.inverter_compensation]`: the per-leg error (V) and its
+/// transition width (A).
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InverterCompensationSection {
+    /// The voltage a leg loses at full current (V).
+    pub volts: f32,
+    /// The current over which the error builds up (A).
+    pub i_0: f32,
 }
 
 /// The settings every default of the file comes from: the paper's.
@@ -98,6 +112,7 @@ impl Default for ControllerSection {
             limits: d.limits,
             calibration_samples: d.calibration_samples,
             magnetized_fraction: d.magnetized_fraction,
+            inverter_compensation: None,
         }
     }
 }
@@ -133,6 +148,13 @@ impl ControllerSection {
         d.limits = self.limits;
         d.calibration_samples = self.calibration_samples;
         d.magnetized_fraction = self.magnetized_fraction;
+        d.inverter_compensation = match self.inverter_compensation {
+            None => InverterCompensation::Off,
+            Some(c) => InverterCompensation::PhaseError {
+                volts: c.volts,
+                i_0: c.i_0,
+            },
+        };
         d
     }
 
