@@ -23,7 +23,10 @@ fn the_dead_time_costs_the_position_loop_its_overshoot_bound() {
 fn fed_forward_the_error_is_gone() {
     let mut set = DEAD_TIME.to_vec();
     // t_d/T_s·u_dc + v_device = 1e-6·5e3·540 + 1.5 = 4.2 V.
-    set.push(("controller.inverter_compensation", "{ volts = 4.2, i_0 = 0.3 }"));
+    set.push((
+        "controller.inverter_compensation",
+        "{ volts = 4.2, i_0 = 0.3 }",
+    ));
     let (_, m) = run(&load("position-square", &set));
     assert!(m.fault.is_none());
     for s in &m.steps {

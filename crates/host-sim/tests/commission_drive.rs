@@ -76,9 +76,10 @@ fn the_standstill_stages_run_in_the_drive() {
     let (drive, fault) = commission(&sc, CommissionStage::Standstill(plan));
     assert!(fault.is_none(), "{fault:?}");
     assert_eq!(drive.mode(), Mode::Idle, "the inverter is off at the end");
-    let Some(Ok(CommissionDone::Standstill(r))) = drive.commission_outcome() else {
+    let Some(Ok(CommissionDone::Standstill(m))) = drive.commission_outcome() else {
         panic!("{:?}", drive.commission_outcome());
     };
+    let r = m.result().unwrap();
     assert!((r.r_s / 1.84 - 1.0).abs() < 0.03, "{r:?}");
     assert!((r.l_sigma / 0.019412 - 1.0).abs() < 0.05, "{r:?}");
     assert!((r.r_r / 1.62990 - 1.0).abs() < 0.05, "{r:?}");

@@ -71,7 +71,7 @@ fn identify_on(
             }
             Ok(Output::Done(r)) => {
                 return Run {
-                    result: Ok(r),
+                    result: r.result(),
                     seconds: k as f64 * t_s,
                 };
             }

@@ -80,6 +80,8 @@ pub struct StandstillPlan {
     window: u32,
     timeout_steps: u32,
     hf_omega_t: f32,
+    /// e^(jω_h·k·T_s) over the 20 samples of a period, as (sin, cos).
+    hf_table: [(f32, f32); 20],
     hf_steps: u32,
 }
 
@@ -119,6 +121,9 @@ impl StandstillSettings {
             window,
             timeout_steps: (level_timeout / t_s) as u32,
             hf_omega_t: core::f32::consts::TAU / 20.0,
+            hf_table: core::array::from_fn(|k| {
+                math::sin_cos(core::f32::consts::TAU * k as f32 / 20.0)
+            }),
             // 100 periods of the injection.
             hf_steps: 2000,
         })
@@ -277,13 +282,17 @@ pub struct StandstillResult {
     pub points: usize,
 }
 
-/// What one step asks of the inverter.
+/// What one step asks of the inverter. (No allocator: the measurement
+/// travels by value.)
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 pub enum Output {
     /// Apply this voltage (V, αβ).
     Voltage(AlphaBeta),
-    /// Finished: the inverter may stop.
-    Done(StandstillResult),
+    /// Finished: the inverter may stop. The measurement is evaluated with
+    /// [`Standstill::result`] outside the interrupt (some 10⁴ cycles of
+    /// double-precision arithmetic on the Cortex-M4F).
+    Done(Standstill),
 }
 
 impl Standstill {
@@ -363,7 +372,7 @@ impl Standstill {
             Phase::Ramp => {
                 self.target = 0.0;
                 if self.steps > self.p.window {
-                    return self.finish().map(Output::Done);
+                    return Ok(Output::Done(*self));
                 }
                 self.pi(i)
             }
@@ -455,10 +464,11 @@ impl Standstill {
         Ok(Output::Voltage(v_out))
     }
 
-    /// e^(jω_h·k·T_s) as (sin, cos), exact over the 20 samples of a period.
+    /// e^(jω_h·k·T_s) as (sin, cos), periodic over the 20 samples of a
+    /// period.
     fn hf_phase(&self, k: u32) -> (f64, f64) {
-        let a = f64::from(self.p.hf_omega_t) * f64::from(k % 20);
-        (libm::sin(a), libm::cos(a))
+        let (s, c) = self.p.hf_table[(k % 20) as usize];
+        (f64::from(s), f64::from(c))
     }
 
     /// The PI in the stationary frame: α to the target, β to zero, limited
@@ -486,8 +496,9 @@ impl Standstill {
         Ok(Output::Voltage(v))
     }
 
-    /// The results from the levels and the injection.
-    fn finish(&self) -> Result<StandstillResult, IdError> {
+    /// The results from the levels and the injection of a finished run
+    /// (outside the interrupt: see [`Output::Done`]).
+    pub fn result(&self) -> Result<StandstillResult, IdError> {
         let n = self.p.s.levels as usize;
         let t = f64::from(self.p.s.t_s);
         // R_s and the inverter's error: the line through the levels above
@@ -507,7 +518,8 @@ impl Standstill {
             0.0,
         ))?;
         let half = 0.5 * f64::from(self.p.hf_omega_t);
-        let (sh, ch) = (libm::sin(half), libm::cos(half));
+        let (sh, ch) = math::sin_cos(half as f32);
+        let (sh, ch) = (f64::from(sh), f64::from(ch));
         // Z·e^(−jωT/2).
         let zr = (z.0 * ch + z.1 * sh, z.1 * ch - z.0 * sh);
         let r_hf = zr.0 / ch;

@@ -11,7 +11,7 @@ use super::settings::ComputationDelay;
 use super::state::{DriveState, Mode};
 use crate::commission::IdError;
 use crate::commission::encoder::{EncoderCheck, EncoderCheckPlan, EncoderOutput, EncoderResult};
-use crate::commission::standstill::{Output, Standstill, StandstillPlan, StandstillResult};
+use crate::commission::standstill::{Output, Standstill, StandstillPlan};
 use crate::fault::{FaultKind, Trip};
 use crate::transforms::AlphaBeta;
 
@@ -25,11 +25,13 @@ pub enum CommissionStage {
     Encoder(EncoderCheckPlan),
 }
 
-/// What a finished stage found.
+/// What a finished stage found. (No allocator: by value.)
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 pub enum CommissionDone {
-    /// The standstill stages' results.
-    Standstill(StandstillResult),
+    /// The standstill stages' measurement: [`Standstill::result`] evaluates
+    /// it (outside the interrupt).
+    Standstill(Standstill),
     /// The encoder stage's result.
     Encoder(EncoderResult),
 }
