@@ -4,7 +4,8 @@
 //!
 //! # Layers
 //! - [`machine`]: the T-model in the stationary αβ frame with flux states,
-//!   torque (2), exact conversions to and from the Γ and inverse-Γ forms.
+//!   torque (2), exact conversions to and from the Γ and inverse-Γ forms;
+//!   [`saturation`]: the optional main-flux saturation curve.
 //! - [`plant`]: the machine with its shaft (3), load, DC link and a running
 //!   energy account, integrated by RK4 over segments of known excitation;
 //!   parameters can change between steps with no jump in the states.
@@ -33,6 +34,7 @@ pub mod inverter;
 pub mod machine;
 pub mod plant;
 pub mod rng;
+pub mod saturation;
 pub mod sensors;
 pub mod steady_state;
 
@@ -41,4 +43,5 @@ pub use inverter::{Inverter, InverterModel, InverterParams};
 pub use machine::{GammaParams, InverseGammaParams, Machine, MachineParams};
 pub use plant::{DcLink, Excitation, LoadTorque, Mechanics, MechanicsParams, Plant, PlantParams};
 pub use rng::Rng;
+pub use saturation::Saturation;
 pub use sensors::{AdcCode, BusSensorParams, CurrentSensorParams, EncoderParams};

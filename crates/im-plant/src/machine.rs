@@ -20,6 +20,7 @@
 //! exact; going back to a T-model needs the turns ratio (or L_m) as input.
 
 use crate::error::{PlantParamError, check, positive};
+use crate::saturation::Saturation;
 
 /// T-model parameters, referred to the stator.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,6 +38,11 @@ pub struct MachineParams {
     pub l_m: f64,
     /// Pole pairs n_p.
     pub n_p: u32,
+    /// Saturation of the main flux path (`None`: the linear machine). With
+    /// it, `l_m` is the unsaturated L_m0 and the leakages L_s − L_m0 and
+    /// L_r − L_m0 stay constant ([`crate::saturation`]).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub saturation: Option<Saturation>,
 }
 
 /// Γ-model parameters (no stator leakage).
@@ -78,6 +84,7 @@ impl MachineParams {
         l_r: 0.17,
         l_m: 0.16,
         n_p: 2,
+        saturation: None,
     };
 
     /// Validates and derives the model constants.
@@ -101,6 +108,10 @@ impl MachineParams {
             });
         }
         let det = l_s * l_r - l_m * l_m;
+        let sat = match self.saturation {
+            None => None,
+            Some(curve) => Some(SatModel::new(curve, l_s, l_r, l_m)?),
+        };
         Ok(Machine {
             params: *self,
             r_s,
@@ -109,6 +120,7 @@ impl MachineParams {
             inv_det_l_s: l_s / det,
             inv_det_l_m: l_m / det,
             n_p: self.n_p as f64,
+            sat,
         })
     }
 
@@ -150,6 +162,7 @@ impl MachineParams {
             l_r: b * b * (g.l_m + g.l_sigma),
             l_m,
             n_p: g.n_p,
+            saturation: None,
         })
     }
 
@@ -173,6 +186,7 @@ impl MachineParams {
             l_r: b * b * ig.l_m,
             l_m,
             n_p: ig.n_p,
+            saturation: None,
         })
     }
 
@@ -198,6 +212,136 @@ pub struct Machine {
     inv_det_l_s: f64,
     inv_det_l_m: f64,
     n_p: f64,
+    /// The saturated magnetizing branch, if any.
+    sat: Option<SatModel>,
+}
+
+/// The constants of the saturated branch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SatModel {
+    curve: Saturation,
+    /// L_m0 (H).
+    l_m0: f64,
+    /// Leakages L_ls, L_lr (H), each ≥ 0 (0: the Γ or inverse-Γ form).
+    l_ls: f64,
+    l_lr: f64,
+    /// 1/L_ls + 1/L_lr + 1/L_m0 (both leakages positive).
+    c_full: f64,
+    /// 1/L_lr + 1/L_m0 (the open stator).
+    c_open: f64,
+}
+
+impl SatModel {
+    fn new(curve: Saturation, l_s: f64, l_r: f64, l_m: f64) -> Result<Self, PlantParamError> {
+        curve.validate().map_err(|e| e.within("saturation"))?;
+        // A leakage below 1e-9 of L_m is taken as none (the Γ or inverse-Γ
+        // form); a negative one has no meaning once L_m saturates.
+        let leak = |l: f64| if l - l_m < 1e-9 * l_m { 0.0 } else { l - l_m };
+        check(
+            "l_m",
+            l_m,
+            l_m <= l_s * (1.0 + 1e-9) && l_m <= l_r * (1.0 + 1e-9),
+            "at most l_s and l_r when saturated (non-negative leakages)",
+        )?;
+        let l_ls = leak(l_s);
+        let l_lr = leak(l_r);
+        let inv = |l: f64| if l > 0.0 { 1.0 / l } else { 0.0 };
+        Ok(Self {
+            curve,
+            l_m0: l_m,
+            l_ls,
+            l_lr,
+            c_full: inv(l_ls) + inv(l_lr) + 1.0 / l_m,
+            c_open: inv(l_lr) + 1.0 / l_m,
+        })
+    }
+
+    /// i_m of the magnetizing flux ψ_m (vector).
+    #[inline(always)]
+    fn i_m(&self, psi_m: [f64; 2]) -> [f64; 2] {
+        let x = libm::sqrt(psi_m[0] * psi_m[0] + psi_m[1] * psi_m[1]);
+        let g = self.curve.current(self.l_m0, x);
+        if x > 0.0 {
+            [g * psi_m[0] / x, g * psi_m[1] / x]
+        } else {
+            [0.0, 0.0]
+        }
+    }
+
+    /// The vector of magnitude `solve(c, |w|/scale)` along `w`.
+    #[inline(always)]
+    fn along(&self, w: [f64; 2], scale: f64, c: f64) -> [f64; 2] {
+        let n = libm::sqrt(w[0] * w[0] + w[1] * w[1]);
+        if !(n > 0.0) {
+            return [0.0, 0.0];
+        }
+        let x = self.curve.solve(self.l_m0, c, n * scale);
+        [w[0] * x / n, w[1] * x / n]
+    }
+
+    /// The magnetizing flux ψ_m of the state.
+    #[inline(always)]
+    fn psi_m(&self, x: &Fluxes) -> [f64; 2] {
+        if self.l_ls == 0.0 {
+            x.psi_s
+        } else if self.l_lr == 0.0 {
+            x.psi_r
+        } else {
+            let (a, b) = (1.0 / self.l_ls, 1.0 / self.l_lr);
+            let w = [
+                a * x.psi_s[0] + b * x.psi_r[0],
+                a * x.psi_s[1] + b * x.psi_r[1],
+            ];
+            self.along(w, 1.0, self.c_full)
+        }
+    }
+
+    #[inline(always)]
+    fn currents(&self, x: &Fluxes) -> (Currents, [f64; 2]) {
+        let m = self.psi_m(x);
+        let i_m = self.i_m(m);
+        let c = if self.l_ls == 0.0 {
+            let i_r = [
+                (x.psi_r[0] - m[0]) / self.l_lr,
+                (x.psi_r[1] - m[1]) / self.l_lr,
+            ];
+            Currents {
+                i_s: [i_m[0] - i_r[0], i_m[1] - i_r[1]],
+                i_r,
+            }
+        } else if self.l_lr == 0.0 {
+            let i_s = [
+                (x.psi_s[0] - m[0]) / self.l_ls,
+                (x.psi_s[1] - m[1]) / self.l_ls,
+            ];
+            Currents {
+                i_s,
+                i_r: [i_m[0] - i_s[0], i_m[1] - i_s[1]],
+            }
+        } else {
+            Currents {
+                i_s: [
+                    (x.psi_s[0] - m[0]) / self.l_ls,
+                    (x.psi_s[1] - m[1]) / self.l_ls,
+                ],
+                i_r: [
+                    (x.psi_r[0] - m[0]) / self.l_lr,
+                    (x.psi_r[1] - m[1]) / self.l_lr,
+                ],
+            }
+        };
+        (c, m)
+    }
+
+    /// ψ_m with the stator open (i_s = 0) for the rotor flux ψ_r.
+    #[inline(always)]
+    fn psi_m_open(&self, psi_r: [f64; 2]) -> [f64; 2] {
+        if self.l_lr == 0.0 {
+            psi_r
+        } else {
+            self.along(psi_r, 1.0 / self.l_lr, self.c_open)
+        }
+    }
 }
 
 /// The machine's electrical state: flux linkages (Wb, αβ).
@@ -232,6 +376,9 @@ impl Machine {
     /// Stator and rotor currents of the fluxes `x`.
     #[inline(always)]
     pub fn currents(&self, x: &Fluxes) -> Currents {
+        if let Some(sat) = &self.sat {
+            return sat.currents(x).0;
+        }
         Currents {
             i_s: [
                 self.inv_det_l_r * x.psi_s[0] - self.inv_det_l_m * x.psi_r[0],
@@ -272,6 +419,12 @@ impl Machine {
 
     /// Stored magnetic energy (3/4)(ψ_s·i_s + ψ_r·i_r) (J).
     pub fn magnetic_energy(&self, x: &Fluxes) -> f64 {
+        if let Some(sat) = &self.sat {
+            let (i, m) = sat.currents(x);
+            let n2 = |v: [f64; 2]| v[0] * v[0] + v[1] * v[1];
+            return 0.75 * (sat.l_ls * n2(i.i_s) + sat.l_lr * n2(i.i_r))
+                + 1.5 * sat.curve.energy(sat.l_m0, libm::sqrt(n2(m)));
+        }
         let i = self.currents(x);
         0.75 * (x.psi_s[0] * i.i_s[0]
             + x.psi_s[1] * i.i_s[1]
@@ -281,6 +434,14 @@ impl Machine {
 
     /// The fluxes of the given stator and rotor currents.
     pub fn fluxes_of(&self, i_s: [f64; 2], i_r: [f64; 2]) -> Fluxes {
+        if let Some(sat) = &self.sat {
+            let i_m = [i_s[0] + i_r[0], i_s[1] + i_r[1]];
+            let m = sat.along(i_m, 1.0, 1.0 / sat.l_m0);
+            return Fluxes {
+                psi_s: [sat.l_ls * i_s[0] + m[0], sat.l_ls * i_s[1] + m[1]],
+                psi_r: [sat.l_lr * i_r[0] + m[0], sat.l_lr * i_r[1] + m[1]],
+            };
+        }
         let p = &self.params;
         Fluxes {
             psi_s: [
@@ -297,7 +458,81 @@ impl Machine {
     /// The magnetized steady state at standstill: rotor flux `psi_r` (Wb) on
     /// the α axis, stator current ψ_r/L_m on α, rotor current zero.
     pub fn magnetized(&self, psi_r: f64) -> Fluxes {
+        if let Some(sat) = &self.sat {
+            let i = sat.curve.current(sat.l_m0, psi_r);
+            return self.fluxes_of([i, 0.0], [0.0, 0.0]);
+        }
         self.fluxes_of([psi_r / self.params.l_m, 0.0], [0.0, 0.0])
+    }
+
+    /// The saturation curve, if the main flux saturates.
+    pub fn saturation(&self) -> Option<Saturation> {
+        self.sat.map(|s| s.curve)
+    }
+
+    /// The magnetizing flux ψ_m (Wb, αβ) of the state `x`: L_m(i_s + i_r).
+    pub fn magnetizing_flux(&self, x: &Fluxes) -> [f64; 2] {
+        match &self.sat {
+            Some(sat) => sat.psi_m(x),
+            None => {
+                let i = self.currents(x);
+                let l_m = self.params.l_m;
+                [l_m * (i.i_s[0] + i.i_r[0]), l_m * (i.i_s[1] + i.i_r[1])]
+            }
+        }
+    }
+
+    /// The secant magnetizing inductance |ψ_m|/|i_m| (H) at the flux
+    /// magnitude `psi_m` (Wb): L_m for the linear machine.
+    pub fn secant_l_m(&self, psi_m: f64) -> f64 {
+        match &self.sat {
+            Some(sat) => sat.curve.secant(sat.l_m0, psi_m),
+            None => self.params.l_m,
+        }
+    }
+
+    /// The incremental magnetizing inductance d|ψ_m|/d|i_m| (H) at `psi_m`.
+    pub fn incremental_l_m(&self, psi_m: f64) -> f64 {
+        match &self.sat {
+            Some(sat) => sat.curve.incremental(sat.l_m0, psi_m),
+            None => self.params.l_m,
+        }
+    }
+
+    /// With the stator open (i_s = 0): the stator flux and the rotor
+    /// current of the rotor flux `psi_r` (Wb, αβ).
+    #[inline(always)]
+    pub fn open_stator_state(&self, psi_r: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+        match &self.sat {
+            Some(sat) => {
+                let m = sat.psi_m_open(psi_r);
+                (m, sat.i_m(m))
+            }
+            None => {
+                let p = &self.params;
+                let k = p.l_m / p.l_r;
+                (
+                    [k * psi_r[0], k * psi_r[1]],
+                    [psi_r[0] / p.l_r, psi_r[1] / p.l_r],
+                )
+            }
+        }
+    }
+
+    /// The ratio k with i_s·u = 0 ⇔ ψ_s·u = k ψ_r·u at the state `x`:
+    /// L_m/L_r, with saturation the secant L_m of the present ψ_m.
+    #[inline(always)]
+    pub fn stator_rotor_ratio(&self, x: &Fluxes) -> f64 {
+        match &self.sat {
+            Some(sat) => {
+                let m = sat.psi_m(x);
+                let l = sat
+                    .curve
+                    .secant(sat.l_m0, libm::sqrt(m[0] * m[0] + m[1] * m[1]));
+                l / (sat.l_lr + l)
+            }
+            None => self.params.l_m / self.params.l_r,
+        }
     }
 }
 

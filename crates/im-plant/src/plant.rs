@@ -418,10 +418,37 @@ impl Plant {
     /// magnetic energy of the stator current leaves the energy account here
     /// (into the DC link, not modelled).
     pub fn open_stator(&mut self) {
+        if self.machine.saturation().is_some() {
+            let (psi_s, _) = self
+                .machine
+                .open_stator_state([self.x[ix::PSI_R_A], self.x[ix::PSI_R_B]]);
+            self.x[ix::PSI_S_A] = psi_s[0];
+            self.x[ix::PSI_S_B] = psi_s[1];
+            return;
+        }
         let p = &self.params.machine;
         let k = p.l_m / p.l_r;
         self.x[ix::PSI_S_A] = k * self.x[ix::PSI_R_A];
         self.x[ix::PSI_S_B] = k * self.x[ix::PSI_R_B];
+    }
+
+    /// With saturation and an open phase along `u`: moves ψ_s along u until
+    /// i_s·u = 0 (a scalar root; the secant L_m of the present state gives
+    /// each next estimate, ψ_s·u = k ψ_r·u).
+    fn project_open_phase(&mut self, u: [f64; 2]) {
+        for _ in 0..50 {
+            let f = self.fluxes();
+            let k = self.machine.stator_rotor_ratio(&f);
+            let target = k * (f.psi_r[0] * u[0] + f.psi_r[1] * u[1]);
+            let now = f.psi_s[0] * u[0] + f.psi_s[1] * u[1];
+            let d = target - now;
+            self.x[ix::PSI_S_A] += d * u[0];
+            self.x[ix::PSI_S_B] += d * u[1];
+            let scale = libm::fabs(now) + libm::fabs(target) + 1e-300;
+            if !(libm::fabs(d) > 1e-15 * scale) {
+                break;
+            }
+        }
     }
 
     /// Disconnects stator phase `k` (0, 1, 2 for a, b, c) from the inverter,
@@ -435,7 +462,9 @@ impl Plant {
     /// leaves the energy account.
     pub fn set_open_phase(&mut self, k: Option<usize>) {
         self.open_axis = k.map(|k| phase_axis(k.min(2)));
-        if let Some(u) = self.open_axis {
+        if let (Some(u), Some(_)) = (self.open_axis, self.machine.saturation()) {
+            self.project_open_phase(u);
+        } else if let Some(u) = self.open_axis {
             // ψ_s·u = (L_m/L_r) ψ_r·u makes i_s·u = 0.
             let p = &self.params.machine;
             let kr = p.l_m / p.l_r;
@@ -489,8 +518,7 @@ impl Plant {
         let v = if open {
             // Open stator: i_s = 0, ψ_s follows (L_m/L_r)ψ_r.
             i.i_s = [0.0, 0.0];
-            let p = &self.params.machine;
-            i.i_r = [f.psi_r[0] / p.l_r, f.psi_r[1] / p.l_r];
+            i.i_r = m.open_stator_state(f.psi_r).1;
             [0.0, 0.0]
         } else {
             let v = self.stator_voltage(exc, t, u_dc);
@@ -503,13 +531,15 @@ impl Plant {
         };
         let mut d = m.flux_derivative(&f, &i, v, m.n_p() * omega);
         if open {
-            let p = &self.params.machine;
-            let k = p.l_m / p.l_r;
+            // (With saturation the ratio is the secant one; the step ends
+            // with ψ_s projected onto the constraint.)
+            let k = m.stator_rotor_ratio(&f);
             d.psi_s = [k * d.psi_r[0], k * d.psi_r[1]];
         } else if let Some(u) = self.open_axis {
-            // Keep i_s·u = 0: the stator flux follows (L_m/L_r)ψ_r along u.
-            let p = &self.params.machine;
-            let k = p.l_m / p.l_r;
+            // Keep i_s·u = 0: the stator flux follows (L_m/L_r)ψ_r along u
+            // (with saturation, the secant ratio; the step ends with a
+            // projection onto the constraint).
+            let k = m.stator_rotor_ratio(&f);
             let along = k * (d.psi_r[0] * u[0] + d.psi_r[1] * u[1]);
             let perp = reject(d.psi_s, u);
             d.psi_s = [perp[0] + along * u[0], perp[1] + along * u[1]];
@@ -593,6 +623,8 @@ impl Plant {
         if matches!(exc, Excitation::Open) {
             // Keep the open-stator constraint exact against rounding.
             self.open_stator();
+        } else if let (Some(u), Some(_)) = (self.open_axis, self.machine.saturation()) {
+            self.project_open_phase(u);
         }
         self.t = t + h;
     }

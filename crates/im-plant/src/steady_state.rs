@@ -6,6 +6,13 @@
 //! Z = R_s + jω_s(L_s − L_m) + jω_s L_m ∥ (R_r/s + jω_s(L_r − L_m)),
 //! I_s = V/Z, I_r = I_s·jω_s L_m/(jω_s L_r + R_r/s),
 //! T = (3/2)·n_p·|I_r|²·R_r/(s·ω_s).
+//!
+//! With main-flux saturation the magnetizing flux has a constant magnitude
+//! in the sinusoidal steady state, so the machine is exactly the linear
+//! circuit with L_m the secant inductance at that flux (the leakages
+//! unchanged). The flux magnitude x is the fixed point of
+//! x = |ψ_m| of the circuit with L_m = L_sec(x); the right side decreases
+//! in x, so bisection on [0, the unsaturated circuit's |ψ_m|] finds it.
 
 use nalgebra::Complex;
 
@@ -39,6 +46,11 @@ pub struct OperatingPoint {
     pub power_factor: f64,
     /// Rotor flux, peak (Wb), T-model.
     pub psi_r: f64,
+    /// Magnetizing flux, peak (Wb).
+    pub psi_m: f64,
+    /// The magnetizing inductance of this point (H): L_m, or with
+    /// saturation the secant L_m at `psi_m`.
+    pub l_m: f64,
 }
 
 /// The equivalent circuit of a machine.
@@ -57,7 +69,39 @@ impl EquivalentCircuit {
     /// The steady state at slip `slip` (≠ 0) for the phase peak voltage
     /// `v` (V) at `omega_s` (rad/s).
     pub fn at_slip(&self, v: f64, omega_s: f64, slip: f64) -> OperatingPoint {
-        let p = &self.machine;
+        let Some(curve) = self.machine.saturation else {
+            return self.linear_at_slip(&self.machine, v, omega_s, slip);
+        };
+        let m = &self.machine;
+        let (l_ls, l_lr, l_m0) = (m.l_s - m.l_m, m.l_r - m.l_m, m.l_m);
+        let with = |l_m: f64| MachineParams {
+            l_s: l_ls + l_m,
+            l_r: l_lr + l_m,
+            l_m,
+            saturation: None,
+            ..*m
+        };
+        let circuit = |x: f64| {
+            self.linear_at_slip(&with(curve.secant(l_m0, x)), v, omega_s, slip)
+                .psi_m
+        };
+        let (mut lo, mut hi) = (0.0, circuit(0.0));
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if circuit(mid) > mid {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-15 * hi {
+                break;
+            }
+        }
+        let x = 0.5 * (lo + hi);
+        self.linear_at_slip(&with(curve.secant(l_m0, x)), v, omega_s, slip)
+    }
+
+    fn linear_at_slip(&self, p: &MachineParams, v: f64, omega_s: f64, slip: f64) -> OperatingPoint {
         let j = Complex::new(0.0, 1.0);
         let z_m = j * (omega_s * p.l_m);
         let z_r = Complex::new(p.r_r / slip, omega_s * (p.l_r - p.l_m));
@@ -77,6 +121,8 @@ impl EquivalentCircuit {
             omega_m: (1.0 - slip) * omega_s / p.n_p as f64,
             power_factor: i_s.re / i_s.norm_sqr().sqrt_libm(),
             psi_r: psi_r.norm_sqr().sqrt_libm(),
+            psi_m: ((i_s - i_r) * p.l_m).norm_sqr().sqrt_libm(),
+            l_m: p.l_m,
         }
     }
 

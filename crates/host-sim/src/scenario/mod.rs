@@ -24,6 +24,7 @@
 
 pub mod builtin;
 pub mod controller;
+pub mod nameplate;
 mod resolve;
 pub mod schema;
 mod tree;
@@ -119,6 +120,8 @@ pub struct RunMeta {
     pub variants: Vec<VariantSection>,
     /// The grid of the `dol` run.
     pub grid: GridSection,
+    /// The validated `[nameplate]`, if the file has one.
+    pub nameplate: Option<nameplate::Nameplate>,
 }
 
 /// A scenario that has been read, validated and resolved completely.

@@ -65,6 +65,13 @@ pub(super) fn resolve(
         ReferenceKind::Speed => (c.speed.reaching, c.current_speed),
         ReferenceKind::Position => (c.position.reaching, c.current_position),
     };
+    let nameplate = match &f.nameplate {
+        Some(n) => Some(
+            n.validate()
+                .map_err(|(key, reason)| super::err(source, key, reason))?,
+        ),
+        None => None,
+    };
     let meta = RunMeta {
         name: f.name.clone(),
         description: f.description.clone(),
@@ -82,6 +89,7 @@ pub(super) fn resolve(
         compare: f.compare.clone(),
         variants: f.variants.clone(),
         grid: f.grid,
+        nameplate,
     };
     Ok((case, meta))
 }
@@ -177,6 +185,7 @@ pub fn apply_machine_patch(m: MachineParams, p: Option<&MachinePatch>) -> Machin
         l_r: p.l_r.unwrap_or(m.l_r),
         l_m: p.l_m.unwrap_or(m.l_m),
         n_p: m.n_p,
+        saturation: m.saturation,
     }
 }
 
@@ -190,5 +199,6 @@ pub fn scale_machine(m: MachineParams, p: Option<&MachinePatch>) -> MachineParam
         l_r: m.l_r * p.l_r.unwrap_or(1.0),
         l_m: m.l_m * p.l_m.unwrap_or(1.0),
         n_p: m.n_p,
+        saturation: m.saturation,
     }
 }

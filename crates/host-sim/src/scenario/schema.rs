@@ -66,6 +66,9 @@ pub struct ScenarioFile {
     /// How `compare` sets the conventional-SMC gains.
     #[serde(default)]
     pub compare: CompareSection,
+    /// The motor's nameplate (read by commissioning; `run` ignores it).
+    #[serde(default)]
+    pub nameplate: Option<super::nameplate::NameplateSection>,
 }
 
 fn default_kind() -> Kind {
@@ -148,6 +151,20 @@ pub struct MachineSection {
     pub l_m: f64,
     /// Pole pairs.
     pub n_p: u32,
+    /// `[plant.machine.saturation]`: the main-flux saturation curve; with
+    /// it `l_m` is the unsaturated L_m0. Absent: the linear machine.
+    pub saturation: Option<SaturationSection>,
+}
+
+/// `[plant.machine.saturation]`: i_m = ψ_m/L_m0·(1 + (β|ψ_m|)^S)
+/// (im-plant's `saturation` module).
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SaturationSection {
+    /// β (1/Wb).
+    pub beta: f64,
+    /// The exponent S.
+    pub s: f64,
 }
 
 impl Default for MachineSection {
@@ -160,6 +177,7 @@ impl Default for MachineSection {
             l_r: p.l_r,
             l_m: p.l_m,
             n_p: p.n_p,
+            saturation: None,
         }
     }
 }
@@ -173,6 +191,10 @@ impl MachineSection {
             l_r: self.l_r,
             l_m: self.l_m,
             n_p: self.n_p,
+            saturation: self.saturation.map(|c| im_plant::Saturation {
+                beta: c.beta,
+                s: c.s,
+            }),
         }
     }
 }
