@@ -1,0 +1,207 @@
+//! The motor library `crates/host-sim/motors/`: every file parses through a
+//! scenario in another directory that `extends` it, its nameplate agrees
+//! with itself and with its equivalent circuit, its saturation curve gives
+//! the published L_m at the no-load rated flux, and the motor starts on an
+//! open-loop V/f ramp to near its rated speed at rated load.
+
+use std::f64::consts::TAU;
+use std::path::PathBuf;
+
+use host_sim::scenario::Scenario;
+use im_plant::plant::{Excitation, LoadTorque, Plant, PlantParams};
+use im_plant::steady_state::EquivalentCircuit;
+
+/// Each shipped motor with its published magnetizing inductance (H) and, if
+/// the source gives it, its rated current (A RMS).
+const MOTORS: [(&str, f64, Option<f64>); 5] = [
+    ("krause-3hp", 26.13 / (TAU * 60.0), None),
+    ("krause-50hp", 13.08 / (TAU * 60.0), None),
+    // Γ model: the inverse-Γ L_M = 0.224 H of the unsaturated examples.
+    ("qu-2k2", 0.224, Some(5.0)),
+    ("mathworks-4kw", 0.1722, None),
+    ("paper-3kw", 0.16, Some(6.9)),
+];
+
+fn motor_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("motors")
+}
+
+/// A scenario in a temporary directory that extends the motor by a
+/// relative path.
+fn load(name: &str) -> Scenario {
+    let dir = std::env::temp_dir().join(format!("host-sim-motors-{}", std::process::id()));
+    let sub = dir.join("elsewhere");
+    std::fs::create_dir_all(&sub).unwrap();
+    let motor = motor_dir().join(format!("{name}.toml"));
+    // Relative to the extending file's directory.
+    let rel = pathdiff(&motor, &sub);
+    let file = sub.join(format!("{name}-case.toml"));
+    std::fs::write(
+        &file,
+        format!(
+            "name = \"{name}-case\"\nduration = 0.1\nextends = \"{}\"\n",
+            rel.display()
+        ),
+    )
+    .unwrap();
+    Scenario::load(file.to_str().unwrap(), &[]).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// `target` relative to `base` (both absolute).
+fn pathdiff(target: &std::path::Path, base: &std::path::Path) -> PathBuf {
+    let t: Vec<_> = target.components().collect();
+    let b: Vec<_> = base.components().collect();
+    let common = t.iter().zip(&b).take_while(|(x, y)| x == y).count();
+    let mut r = PathBuf::new();
+    for _ in common..b.len() {
+        r.push("..");
+    }
+    for c in &t[common..] {
+        r.push(c);
+    }
+    r
+}
+
+#[test]
+fn every_motor_parses_and_its_nameplate_is_consistent() {
+    for (name, l_m_published, i_published) in MOTORS {
+        let sc = load(name);
+        let np = sc.meta.nameplate.expect("a nameplate");
+        let m = sc.case.plant.machine;
+        assert_eq!(np.pole_pairs, m.n_p, "{name}: pole pairs from the speed");
+        assert!(
+            np.power <= 3f64.sqrt() * np.voltage * np.current,
+            "{name}: P ≤ √3·V·I"
+        );
+        assert!(m.saturation.is_some(), "{name}: saturated");
+        if let Some(i) = i_published {
+            assert_eq!(np.current, i, "{name}: the published current");
+        }
+        // The no-load point at rated voltage: the secant L_m there is the
+        // published one (the no-load test's L_m).
+        let v = np.phase_peak_voltage();
+        let w = TAU * np.frequency;
+        let ec = EquivalentCircuit::new(m);
+        let nl = ec.at_slip(v, w, 1e-9);
+        let l_m_at_rated_flux = if m.l_s == m.l_m {
+            // Γ form: compare in the inverse-Γ form.
+            let l_s = nl.l_m;
+            l_s * l_s / (l_s + (m.l_r - m.l_m))
+        } else {
+            nl.l_m
+        };
+        eprintln!(
+            "{name}: n_p {}, s_N {:.4}, ψ_m(no load) {:.4} Wb, L_m there {:.5} H vs {:.5} published, L_m0 {:.5}",
+            np.pole_pairs, np.slip, nl.psi_m, l_m_at_rated_flux, l_m_published, m.l_m
+        );
+        let tol = if m.l_s == m.l_m { 0.01 } else { 1e-5 };
+        assert!(
+            ((l_m_at_rated_flux - l_m_published) / l_m_published).abs() < tol,
+            "{name}: secant L_m at rated flux"
+        );
+        // The rated slip of the (saturated) circuit at the rated shaft power:
+        // near the nameplate's (friction and iron losses, not in the circuit,
+        // make the real slip larger).
+        let op = ec
+            .operating_point(v, w, |om| np.power / om)
+            .expect("below breakdown");
+        let p_shaft = op.torque * op.omega_m;
+        eprintln!(
+            "  rated point: slip {:.4} (nameplate {:.4}), {:.0} W, {:.2} A RMS (nameplate {})",
+            op.slip,
+            np.slip,
+            p_shaft,
+            op.i_s / 2f64.sqrt(),
+            np.current
+        );
+        assert!(
+            ((op.slip - np.slip) / np.slip).abs() < 0.25,
+            "{name}: rated slip {} vs {}",
+            op.slip,
+            np.slip
+        );
+        assert!(
+            ((op.i_s / 2f64.sqrt() - np.current) / np.current).abs() < 0.1,
+            "{name}: rated current"
+        );
+    }
+}
+
+/// An open-loop V/f start with an IR boost against a fan load that is
+/// rated at rated speed; returns the final speed (rad/s), the largest
+/// stator current of the run and of its last 0.2 s (A peak).
+fn vf_start(plant: PlantParams, np: &host_sim::scenario::nameplate::Nameplate) -> (f64, f64, f64) {
+    let t_n = np.torque();
+    let omega_n = np.omega();
+    let mut p = Plant::new(PlantParams {
+        load: LoadTorque {
+            t0: 0.0,
+            k1: 0.0,
+            k2: t_n / (omega_n * omega_n),
+        },
+        ..plant
+    })
+    .unwrap();
+    let j = match plant.mechanics {
+        im_plant::Mechanics::Free(m) => m.j,
+        im_plant::Mechanics::FixedSpeed => unreachable!(),
+    };
+    // Ramp time: the acceleration takes at most half the rated torque.
+    let ramp = (j * omega_n / (0.5 * t_n)).max(0.5);
+    let v_n = np.phase_peak_voltage();
+    let boost = plant.machine.r_s * np.current * 2f64.sqrt();
+    let h = 2e-4;
+    let n = ((ramp + 2.0) / h).round() as usize;
+    let (mut theta, mut omega_sum, mut n_sum) = (0.0, 0.0, 0);
+    let (mut i_max, mut i_end) = (0.0f64, 0.0f64);
+    for k in 0..n {
+        let t = k as f64 * h;
+        let x = (t / ramp).min(1.0);
+        let w = TAU * np.frequency * x;
+        let v = v_n * x + boost * (1.0 - x);
+        let exc = Excitation::Grid {
+            amplitude: v,
+            omega: w,
+            phase: theta - w * p.time(),
+        };
+        p.integrate(&exc, h, h);
+        theta += w * h;
+        let i = p.currents().i_s;
+        assert!(i[0].is_finite() && p.speed().is_finite(), "finite at {t} s");
+        i_max = i_max.max(i[0].hypot(i[1]));
+        if t > ramp + 1.8 {
+            omega_sum += p.speed();
+            i_end = i_end.max(i[0].hypot(i[1]));
+            n_sum += 1;
+        }
+    }
+    (omega_sum / n_sum as f64, i_max, i_end)
+}
+
+#[test]
+fn every_motor_starts_on_v_f_to_near_its_rated_speed() {
+    for (name, _, _) in MOTORS {
+        let sc = load(name);
+        let np = sc.meta.nameplate.unwrap();
+        let (omega, i_max, i_end) = vf_start(sc.case.plant, &np);
+        let omega_sync = TAU * np.frequency / np.pole_pairs as f64;
+        let slip = 1.0 - omega / omega_sync;
+        eprintln!(
+            "{name}: {omega:.2} rad/s (rated {:.2}), slip {slip:.4} vs {:.4}; current peak {i_max:.1} A, at the end {i_end:.2} A ({:.2} A rated peak)",
+            np.omega(),
+            np.slip,
+            np.current * 2f64.sqrt()
+        );
+        assert!(
+            (slip - np.slip).abs() < 0.3 * np.slip,
+            "{name}: slip {slip} vs {}",
+            np.slip
+        );
+        let i_n = np.current * 2f64.sqrt();
+        assert!(
+            (i_end - i_n).abs() < 0.15 * i_n,
+            "{name}: current at rated load"
+        );
+        assert!(i_max < 3.0 * i_n, "{name}: a smooth start");
+    }
+}
