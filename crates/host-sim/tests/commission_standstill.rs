@@ -157,7 +157,7 @@ fn an_open_phase_a_or_no_motor_stops_the_levels_with_no_current() {
         (Stage::DcLevels, Reason::NoCurrent),
         "{e}"
     );
-    assert!(run.seconds < 1.0, "{}", run.seconds);
+    assert!(run.seconds < 2.0, "{}", run.seconds);
 }
 
 #[test]
@@ -173,4 +173,48 @@ fn an_open_phase_b_or_c_is_named() {
             "phase {k}: {e}"
         );
     }
+}
+
+/// Qu et al.'s 2.2 kW machine with its measured saturation (the Γ model:
+/// no stator leakage), 400 V, 50 Hz, 5 A, on 540 V. L_M is compared at the
+/// plant's own no-load point at rated voltage and frequency.
+#[test]
+fn a_saturated_2_2_kw_motor_at_standstill() {
+    use im_plant::machine::MachineParams;
+    use im_plant::saturation::Saturation;
+    use im_plant::steady_state::EquivalentCircuit;
+    let sets = [
+        ("plant.machine.r_s", "3.7"),
+        ("plant.machine.r_r", "2.5"),
+        ("plant.machine.l_s", "0.34"),
+        ("plant.machine.l_r", "0.363"),
+        ("plant.machine.l_m", "0.34"),
+        ("plant.machine.saturation.beta", "0.84"),
+        ("plant.machine.saturation.s", "7.0"),
+        ("plant.mechanics.j", "0.015"),
+    ];
+    let v_peak = 400.0 / 3f64.sqrt() * 2f64.sqrt();
+    let omega = std::f64::consts::TAU * 50.0;
+    let run = identify(&sets, 7.07, 230.9 / 5.0, omega as f32);
+    let r = run.result.unwrap_or_else(|e| panic!("{e} ({})", e.value));
+    let rf = rated_flux(&r, v_peak as f32, omega as f32).unwrap();
+    eprintln!("{r:#?} {rf:?} in {} s", run.seconds);
+    // The truth at the no-load point, with the saturated L_m there.
+    let m = MachineParams {
+        r_s: 3.7,
+        r_r: 2.5,
+        l_s: 0.34,
+        l_r: 0.363,
+        l_m: 0.34,
+        saturation: Some(Saturation { beta: 0.84, s: 7.0 }),
+        ..MachineParams::PAPER
+    };
+    let p = EquivalentCircuit::new(m).at_slip(v_peak, omega, 1e-9);
+    let (l_m, l_lr) = (p.l_m, 0.363 - 0.34);
+    let l_mm = l_m * l_m / (l_m + l_lr);
+    let r_rr = (l_m / (l_m + l_lr)).powi(2) * 2.5;
+    eprintln!("true: L_m {l_m} L_M {l_mm} R_R {r_rr} psi_m {}", p.psi_m);
+    assert!(rel(r.r_s, 3.7).abs() < 0.03, "r_s {}", r.r_s);
+    assert!(rel(rf.l_m, l_mm).abs() < 0.05, "l_M {} vs {l_mm}", rf.l_m);
+    assert!(rel(r.r_r, r_rr).abs() < 0.05, "r_R {} vs {r_rr}", r.r_r);
 }

@@ -61,7 +61,8 @@ pub struct StandstillSettings {
     pub z_base: f32,
     /// Rated electrical angular frequency (rad/s).
     pub omega_rated: f32,
-    /// Number of DC levels, 4..=[`LEVELS_MAX`].
+    /// Number of DC levels n, 4..[`LEVELS_MAX`] (a reversal to −I_max
+    /// follows them).
     pub levels: u32,
     /// The longest a level may take to settle (s).
     pub level_timeout: f32,
@@ -93,11 +94,11 @@ impl StandstillSettings {
         let z_base = positive("z_base", self.z_base)?;
         let omega_rated = positive("omega_rated", self.omega_rated)?;
         let levels = self.levels;
-        if !(4..=LEVELS_MAX as u32).contains(&levels) {
+        if !(4..LEVELS_MAX as u32).contains(&levels) {
             return Err(ParamError::new(
                 "levels",
                 levels as f32,
-                "an integer in 4..=10",
+                "an integer in 4..=9",
             ));
         }
         let level_timeout = positive("level_timeout", self.level_timeout)?;
@@ -132,8 +133,14 @@ impl StandstillSettings {
 
 impl StandstillPlan {
     /// The target current of level `k` (0-based, A).
+    /// Level n (after the last) is the reversal to −I_max.
     pub fn level_current(&self, k: usize) -> f32 {
-        self.s.i_max * (k + 1) as f32 / self.s.levels as f32
+        let n = self.s.levels as usize;
+        if k >= n {
+            -self.s.i_max
+        } else {
+            self.s.i_max * (k + 1) as f32 / n as f32
+        }
     }
 
     /// The settings.
@@ -154,6 +161,9 @@ struct LevelSums {
     si: f64,
     /// Σ (k + ½)·i_k.
     ski: f64,
+    /// Samples with a positive current (the reversal's, before it crosses
+    /// zero).
+    n_pos: f64,
 }
 
 impl LevelSums {
@@ -164,6 +174,9 @@ impl LevelSums {
         self.skv += k * v;
         self.si += i;
         self.ski += k * i;
+        if i > 0.0 {
+            self.n_pos += 1.0;
+        }
     }
 
     /// The mean rise time of the voltage above its final value `v_end`
@@ -364,7 +377,7 @@ impl Standstill {
                     // A first amplitude from the guessed inductance, for a
                     // ripple of a quarter of the bias.
                     let omega_h = self.p.hf_omega_t / self.p.s.t_s;
-                    self.hf_v = 0.25 * self.hf_bias * omega_h * self.p.l_guess;
+                    self.hf_v = 0.25 * math::abs(self.hf_bias) * omega_h * self.p.l_guess;
                 }
                 self.pi(i)
             }
@@ -390,6 +403,13 @@ impl Standstill {
         mi: f64,
         i_abc: [f32; 3],
     ) -> Result<(), IdError> {
+        // Phases b and c share the return current: an open or unbalanced
+        // phase shows as soon as phase a carries half its target.
+        let gap = math::abs(i_abc[1] - i_abc[2]);
+        let ia = math::abs(i_abc[0]);
+        if ia >= 0.5 * math::abs(self.target) && !(gap <= 0.15 * ia) {
+            return Err(IdError::new(Stage::DcLevels, Reason::PhaseUnbalanced, gap));
+        }
         let Some(prev) = prev else { return Ok(()) };
         let tau = self.sums.voltage_moment(mv).unwrap_or(0.0).max(0.0);
         let steady = self.win.count >= 4
@@ -398,26 +418,19 @@ impl Standstill {
         if !steady {
             return Ok(());
         }
-        if k == 0 {
-            // Phases b and c share the return current: an open or
-            // unbalanced phase shows here, at the first steady level.
-            let gap = math::abs(i_abc[1] - i_abc[2]);
-            if !(gap <= 0.15 * math::abs(i_abc[0])) {
-                return Err(IdError::new(Stage::DcLevels, Reason::PhaseUnbalanced, gap));
-            }
-        }
         self.levels[k] = Level {
             sums: self.sums,
             v: mv,
             i: mi,
         };
         let n = self.p.s.levels as usize;
-        if k + 1 < n {
+        if k < n {
             self.phase = Phase::Level(k + 1);
             self.target = self.p.level_current(k + 1);
         } else {
+            // After the reversal: the injection at −I_max/2.
             self.phase = Phase::HfBias;
-            self.hf_bias = self.p.level_current(n / 2 - 1);
+            self.hf_bias = -self.p.level_current(n / 2 - 1);
             self.target = self.hf_bias;
         }
         self.steps = 0;
@@ -442,10 +455,11 @@ impl Standstill {
             // the bias, and the sums start again.
             let (re, im) = self.hf_i.phasor();
             let amp = libm::sqrt(re * re + im * im) as f32;
-            if !(amp > 1e-3 * self.hf_bias) {
+            let bias = math::abs(self.hf_bias);
+            if !(amp > 1e-3 * bias) {
                 return Err(IdError::new(Stage::Inductance, Reason::NoCurrent, amp));
             }
-            self.hf_v = math::min(self.hf_v * 0.25 * self.hf_bias / amp, 0.5 * self.p.s.v_max);
+            self.hf_v = math::min(self.hf_v * 0.25 * bias / amp, 0.5 * self.p.s.v_max);
             self.hf_i = LockIn::default();
             self.hf_u = LockIn::default();
             self.hf_k = 0;
@@ -531,7 +545,7 @@ impl Standstill {
         let mut curve = Curve::default();
         for _ in 0..3 {
             curve = self.curve(r_s, l_sigma, t)?;
-            let l_inc = curve.l_inc_at(f64::from(self.hf_bias));
+            let l_inc = curve.l_inc_at(f64::from(math::abs(self.hf_bias)));
             let rr = curve.r_r;
             l_sigma = l_raw - l_inc * rr * rr / (rr * rr + omega_h * omega_h * l_inc * l_inc);
         }
@@ -559,54 +573,68 @@ impl Standstill {
     /// The magnetizing curve and the chords' R_R for given R_s and L_σ.
     fn curve(&self, r_s: f64, l_sigma: f64, t: f64) -> Result<Curve, IdError> {
         let n = self.p.s.levels as usize;
+        let bad = |v: f64| IdError::new(Stage::DcLevels, Reason::Implausible, v as f32);
         let mut c = Curve::default();
         // The inverter's error depends on the current (the dead time's share
         // falls where the ripple crosses zero): between two levels it is
         // taken linear in the current, from the last level's steady residual
         // to this level's. From zero current that is not known (the error
-        // rises steeply near zero), so the first level's flux is not
-        // integrated: the curve starts on the second chord's slope through
-        // the origin (the machine is linear at a sixth of its test current).
-        let (mut psi_s, mut i_prev, mut g_prev) = (0.0, 0.0, 0.0);
-        for (k, l) in self.levels[..n].iter().enumerate() {
+        // rises steeply near zero, where the first level's current settles),
+        // so the curve is not summed from zero: its anchor is the reversal
+        // from +I_max to −I_max, whose flux change is −2·ψ_s(I_max) (the curve
+        // is odd), and whose current crosses the transition in a fraction of
+        // a millisecond.
+        let mut d_psi = [0.0f64; LEVELS_MAX];
+        let (mut i_prev, mut g_prev) = (0.0, 0.0);
+        for (k, l) in self.levels[..=n].iter().enumerate() {
             let s = &l.sums;
             let g = l.v - r_s * l.i;
             let d_i = l.i - i_prev;
-            if !(d_i > 0.0) {
-                return Err(IdError::new(
-                    Stage::DcLevels,
-                    Reason::Implausible,
-                    d_i as f32,
-                ));
+            if !(d_i.abs() > 0.0) {
+                return Err(bad(d_i));
             }
             let slope = (g - g_prev) / d_i;
             let half_n2 = 0.5 * s.n * s.n;
             // ∫(v − R_s·i − g(i)) dt and ∫t·(…) dt over the level.
-            let d_psi_s = t * ((s.sv - r_s * s.si) - s.n * g_prev - slope * (s.si - s.n * i_prev));
+            let mut d_psi_s =
+                t * ((s.sv - r_s * s.si) - s.n * g_prev - slope * (s.si - s.n * i_prev));
+            if k == n {
+                // The reversal: the error takes its new sign's value as the
+                // current crosses zero (not linear across ±I_max).
+                let p = s.n_pos;
+                d_psi_s = t * ((s.sv - r_s * s.si) - p * g_prev - (s.n - p) * g);
+            }
             let a_psi = t
                 * t
                 * ((s.skv - r_s * s.ski) - g_prev * half_n2 - slope * (s.ski - i_prev * half_n2));
             let a_i = t * (s.n * l.i - s.si);
-            let d_psi_m = d_psi_s - l_sigma * d_i;
-            if !(d_psi_m > 0.0) {
-                return Err(IdError::new(
-                    Stage::DcLevels,
-                    Reason::Implausible,
-                    d_psi_m as f32,
-                ));
+            d_psi[k] = d_psi_s;
+            if k < n {
+                let d_psi_m = d_psi_s - l_sigma * d_i;
+                if !(d_psi_m > 0.0) {
+                    return Err(bad(d_psi_m));
+                }
+                let tau = (a_psi - l_sigma * a_i) / d_psi_m - a_i / d_i;
+                c.i[k] = l.i;
+                c.chord_r_r[k] = if tau > 0.0 { d_psi_m / d_i / tau } else { 0.0 };
             }
-            let tau = (a_psi - l_sigma * a_i) / d_psi_m - a_i / d_i;
-            if k == 1 {
-                // ψ_s(I₁) from the slope of this chord: L_σ + L_inc.
-                psi_s = i_prev * (l_sigma + d_psi_m / d_i);
-                c.psi[0] = i_prev * d_psi_m / d_i;
-            }
-            psi_s += d_psi_s;
-            c.i[k] = l.i;
-            c.psi[k] = psi_s - l_sigma * l.i;
-            c.chord_r_r[k] = if tau > 0.0 { d_psi_m / d_i / tau } else { 0.0 };
             i_prev = l.i;
             g_prev = g;
+        }
+        // The anchor: ψ_s at the top level from the reversal, the magnitude
+        // of the reversed level moved onto the top level's current along the
+        // top chord.
+        let (top, rev) = (&self.levels[n - 1], &self.levels[n]);
+        let l_top = (d_psi[n - 1] / (top.i - self.levels[n - 2].i)).max(0.0);
+        let psi_top = -0.5 * (d_psi[n] + l_top * (-rev.i - top.i));
+        if !(psi_top > 0.0) {
+            return Err(bad(psi_top));
+        }
+        // Back down the levels.
+        let mut psi_s = psi_top;
+        for k in (0..n).rev() {
+            c.psi[k] = psi_s - l_sigma * c.i[k];
+            psi_s -= d_psi[k];
         }
         c.n = n;
         // R_R: the chords above the first (which starts at zero current,
@@ -614,11 +642,7 @@ impl Standstill {
         let chords = &c.chord_r_r[1..n];
         let mean = chords.iter().sum::<f64>() / chords.len() as f64;
         if !(mean > 0.0) {
-            return Err(IdError::new(
-                Stage::DcLevels,
-                Reason::Implausible,
-                mean as f32,
-            ));
+            return Err(bad(mean));
         }
         c.r_r = mean;
         c.spread = chords
