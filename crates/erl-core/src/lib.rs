@@ -24,6 +24,8 @@
 //! - [`observer`]: speed and load torque from the encoder, for f₁ = T_L/J.
 //! - [`pi`]: the PI cascade the sliding-mode controllers are compared with.
 //! - [`svm`]: space-vector modulation with angle-keeping overmodulation.
+//! - [`weakening`]: field weakening on the voltage reserve, and the
+//!   torque-current limits of the weakened field.
 //! - [`drive`]: modes, the cascade, fault checks; [`fault`]: what can go
 //!   wrong; [`time`]: time as an explicit input.
 //! - [`hal`]: the hardware traits the firmware and host-sim implement, and
@@ -78,6 +80,7 @@ pub mod speed;
 pub mod svm;
 pub mod time;
 pub mod transforms;
+pub mod weakening;
 
 pub use drive::{
     CLEAR_QUIET_PERIODS, Command, CommandError, ComputationDelay, ControlMode, CurrentCtl,

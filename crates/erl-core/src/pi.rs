@@ -262,6 +262,7 @@ mod tests {
             omega_ref: 100.0,
             omega_ref_dot: 0.0,
             f1: 181.5126,
+            inv_psi: 1.0 / 0.99,
         };
         assert!(close(
             pi.output(&SpeedPiState::default(), &x).i_sq_ref,

@@ -57,7 +57,7 @@ impl PositionSmcSettings {
             reaching,
             i_sq_max,
             a_minus_lambda: motor.a - lambda,
-            inv_b: 1.0 / motor.b,
+            inv_b_psi: motor.params.j / motor.torque_factor,
         })
     }
 }
@@ -69,7 +69,9 @@ pub struct PositionSmc {
     reaching: ReachingLaw,
     i_sq_max: f32,
     a_minus_lambda: f32,
-    inv_b: f32,
+    /// J/(n_p(3/2)L_m/L_r): 1/b = inv_b_psi/ψ_rd, b following the flux as
+    /// in the speed controller.
+    inv_b_psi: f32,
 }
 
 /// Inputs of one position-controller step.
@@ -87,6 +89,8 @@ pub struct PositionInput {
     pub theta_ref_ddot: f32,
     /// f₁ = T_L/J (rad/s²).
     pub f1: f32,
+    /// 1/max(ψ̂_rd, ψ_min) (1/Wb): the flux the torque constant uses.
+    pub inv_psi: f32,
 }
 
 /// Output of one position-controller step.
@@ -121,7 +125,7 @@ impl PositionSmc {
             + x.theta_ref_ddot
             + self.a_minus_lambda * x.omega
             + x.f1)
-            * self.inv_b; // (41)
+            * (self.inv_b_psi * x.inv_psi); // (41)
         let i_n = -self.reaching.term(s); // (42), sign for (37)
         (i_eq + i_n, s)
     }
@@ -165,6 +169,7 @@ mod tests {
             &PositionInput {
                 theta: 0.0,
                 theta_ref: 240f32.to_radians(),
+                inv_psi: 1.0 / 0.99,
                 ..Default::default()
             },
         );
@@ -182,6 +187,7 @@ mod tests {
             &(),
             &PositionInput {
                 f1,
+                inv_psi: 1.0 / 0.99,
                 ..Default::default()
             },
         );

@@ -21,7 +21,14 @@
 //! otherwise z grows during every saturated speed step, S_Ω keeps the sign of
 //! the wound-up integral long after e_Ω has vanished, and the switching term
 //! pushes the wrong way. The paper does not limit (25); the limit and this
-//! hold are departures from it.
+//! hold are departures from it. The drive lowers the limit further while
+//! the field is weakened (crate::weakening) and reports it as `limited`.
+//!
+//! # b follows the flux
+//! b = K_t/J with K_t = n_p(3/2)(L_m/L_r)ψ_rd: the paper's constant K_t of
+//! (6) holds at rated flux only. The controller takes 1/max(ψ̂_rd, ψ_min)
+//! from the flux model and computes 1/b = (J/(n_p(3/2)L_m/L_r))·(1/ψ̂_rd), so
+//! the torque it asks for is the torque the reduced flux gives.
 
 use crate::control::Controller;
 use crate::error::{ParamError, Within, negative, positive};
@@ -62,7 +69,7 @@ impl SpeedSmcSettings {
             reaching,
             i_sq_max,
             a: motor.a,
-            inv_b: 1.0 / motor.b,
+            inv_b_psi: motor.params.j / motor.torque_factor,
             k_int_t_s: (k_omega - motor.a) * t_s,
         })
     }
@@ -75,7 +82,8 @@ pub struct SpeedSmc {
     reaching: ReachingLaw,
     i_sq_max: f32,
     a: f32,
-    inv_b: f32,
+    /// J/(n_p(3/2)L_m/L_r) (A·Wb·s²/rad): 1/b = inv_b_psi/ψ_rd.
+    inv_b_psi: f32,
     /// (k_Ω − a)·T_s.
     k_int_t_s: f32,
 }
@@ -102,6 +110,8 @@ pub struct SpeedInput {
     pub omega_ref_dot: f32,
     /// f₁ = T_L/J (rad/s²): known or estimated load, 0 if neither.
     pub f1: f32,
+    /// 1/max(ψ̂_rd, ψ_min) (1/Wb): the flux the torque constant uses.
+    pub inv_psi: f32,
 }
 
 impl SpeedSmc {
@@ -127,7 +137,8 @@ impl SpeedSmc {
         let e = x.omega - x.omega_ref; // (20)
         let s = e - st.z; // (17)
         let u = self.k_omega * e - self.reaching.term(s); // (24) with the ERL (11)
-        let i_sq_ref = (u + self.a * x.omega_ref + x.omega_ref_dot + x.f1) * self.inv_b; // (25)
+        let inv_b = self.inv_b_psi * x.inv_psi;
+        let i_sq_ref = (u + self.a * x.omega_ref + x.omega_ref_dot + x.f1) * inv_b; // (25)
         (i_sq_ref, s)
     }
 }
@@ -217,6 +228,7 @@ mod tests {
         let x = SpeedInput {
             omega: 0.0,
             omega_ref: 100.0,
+            inv_psi: 1.0 / 0.99,
             ..Default::default()
         };
         let i = step(&c, &mut st, &x, false);
@@ -238,12 +250,20 @@ mod tests {
             omega_ref: 50.0,
             omega_ref_dot: 0.0,
             f1,
+            inv_psi: 1.0 / 0.99,
         };
         let i = step(&c, &mut st, &x, false);
         let expect = (m.a * 50.0 + f1) / m.b;
         assert!((i - expect).abs() < 1e-5, "{i} vs {expect}");
         // T_L/K_t + f_v Ω/K_t = 3.5774 + 0.0358 A.
         assert!((expect - 3.6132).abs() < 1e-3, "{expect}");
+        // At half the flux b halves: the same torque needs twice the current.
+        let half = SpeedInput {
+            inv_psi: 2.0 / 0.99,
+            ..x
+        };
+        let (i_half, _) = c.law(&SpeedSmcState::default(), &half);
+        assert!((i_half - 2.0 * expect).abs() < 1e-4, "{i_half}");
     }
 
     #[test]
@@ -256,6 +276,7 @@ mod tests {
         let x = SpeedInput {
             omega: 10.001,
             omega_ref: 10.0,
+            inv_psi: 1.0 / 0.99,
             ..Default::default()
         };
         step(&c, &mut st, &x, false);

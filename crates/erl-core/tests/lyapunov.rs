@@ -91,7 +91,7 @@ proptest! {
         let settings = SpeedSmcSettings { k_omega, reaching, i_sq_max: f32::MAX };
         let c = settings.try_build(&mm, 1e-4).unwrap();
         let st = SpeedSmcState { z, ..Default::default() };
-        let x = SpeedInput { omega, omega_ref, omega_ref_dot, f1 };
+        let x = SpeedInput { omega, omega_ref, omega_ref_dot, f1, inv_psi: 1.0 / mm.params.psi_r_ref };
         let (i_sq, s) = c.law(&st, &x);
         // The surface is (17): S = e − ∫(k_Ω − a)e dτ.
         prop_assert!((s - ((omega - omega_ref) - z)).abs() <= 1e-4 * (1.0 + s.abs()));
@@ -126,7 +126,7 @@ proptest! {
         let mm = m.try_build().unwrap();
         let settings = PositionSmcSettings { lambda, reaching, i_sq_max: f32::MAX };
         let c = settings.try_build(&mm).unwrap();
-        let x = PositionInput { theta, omega, theta_ref, theta_ref_dot, theta_ref_ddot, f1 };
+        let x = PositionInput { theta, omega, theta_ref, theta_ref_dot, theta_ref_ddot, f1, inv_psi: 1.0 / mm.params.psi_r_ref };
         let (i_sq, s) = c.law(&x);
         // The surface is (38) with (37).
         let s_def = lambda * (theta - theta_ref) + (omega - theta_ref_dot);

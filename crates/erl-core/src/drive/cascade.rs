@@ -12,9 +12,10 @@ use crate::control::Controller;
 use crate::current::{CurrentInput, CurrentOutput, CurrentRealized};
 use crate::fault::{FaultKind, Phase, Trip};
 use crate::math;
-use crate::position::PositionInput;
+use crate::position::{PositionInput, PositionOutput};
 use crate::speed::{SpeedInput, SpeedOutput, SpeedRealized};
 use crate::transforms::{Abc, Dq, Rotation, clarke, clarke_two_phase, inverse_park, park};
+use crate::weakening::{WeakeningInput, WeakeningState};
 
 /// The feedback of this sample in the controller's frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -56,6 +57,7 @@ pub(super) fn outer_loop(
     match st.mode {
         Mode::Magnetizing => {
             st.i_ref = Dq::new(cfg.motor.i_sd_ref, 0.0);
+            st.fw = WeakeningState::rated(cfg.motor.i_sd_ref);
             st.magnetizing_time += cfg.t_s;
             if st.magnetizing_time > lim.magnetizing_timeout {
                 return Err(Trip::new(
@@ -66,9 +68,12 @@ pub(super) fn outer_loop(
             }
         }
         Mode::Speed | Mode::Position => {
+            // i_sd* from the field weakener every sample (rated when it is
+            // off or has reserve), i_sq* every outer period.
+            st.i_ref.d = st.fw.i_sd_ref;
             if st.outer_tick == 0 {
                 let (i_sq_ref, limited) = torque_current(cfg, st, omega, sh.theta, f1);
-                st.i_ref = Dq::new(cfg.motor.i_sd_ref, i_sq_ref);
+                st.i_ref.q = i_sq_ref;
                 st.outer_limited = limited;
             }
             st.outer_tick += 1;
@@ -83,7 +88,10 @@ pub(super) fn outer_loop(
 }
 
 /// The speed or position controller's period: the limited i_sq* (A) and
-/// whether it was limited.
+/// whether it was limited. The SMCs' reference (25) or (41) is limited to
+/// their i_sq_max, or, while the field is weakened, to the weakener's limit
+/// (the current circle and maximum torque per volt, crate::weakening); the
+/// speed SMC's integral holds whenever a limit acts.
 #[inline(always)]
 fn torque_current(
     cfg: &DriveConfig,
@@ -98,10 +106,17 @@ fn torque_current(
             omega_ref: st.speed_ref.omega,
             omega_ref_dot: st.speed_ref.omega_dot,
             f1,
+            inv_psi: st.flux.inv_psi,
         };
         let out: SpeedOutput = match &cfg.speed {
             SpeedCtl::Smc(c) => {
-                let out = c.output(&st.speed_smc, &x);
+                let out = match i_sq_limit(cfg, st, false) {
+                    None => c.output(&st.speed_smc, &x),
+                    Some(l) => {
+                        let (raw, s) = c.law(&st.speed_smc, &x);
+                        limited(raw, s, l)
+                    }
+                };
                 // The integral holds on the saturation of the last period's
                 // voltage: this period's is not known before the current loop.
                 let realized = SpeedRealized {
@@ -112,7 +127,12 @@ fn torque_current(
                 out
             }
             SpeedCtl::Pi(c) => {
-                let out = c.output(&st.speed_pi, &x);
+                let mut out = c.output(&st.speed_pi, &x);
+                if let Some(l) = i_sq_limit(cfg, st, false) {
+                    let i = math::clamp_sym(out.i_sq_ref, l);
+                    out.limited |= i != out.i_sq_ref;
+                    out.i_sq_ref = i;
+                }
                 c.update(&mut st.speed_pi, &x, &out);
                 out
             }
@@ -126,12 +146,45 @@ fn torque_current(
             theta_ref_dot: st.pos_ref.theta_dot,
             theta_ref_ddot: st.pos_ref.theta_ddot,
             f1,
+            inv_psi: st.flux.inv_psi,
         };
         let c = &cfg.position;
-        let out = c.output(&(), &x);
+        let out = match i_sq_limit(cfg, st, true) {
+            None => c.output(&(), &x),
+            Some(l) => {
+                let (raw, s) = c.law(&x);
+                let o = limited(raw, s, l);
+                PositionOutput {
+                    i_sq_ref: o.i_sq_ref,
+                    s: o.s,
+                    limited: o.limited,
+                }
+            }
+        };
         c.update(&mut (), &x, &out);
         st.rec.s_position = out.s;
         (out.i_sq_ref, out.limited)
+    }
+}
+
+/// The weakener's torque-current limit (A) at this sample's i_sd*, if the
+/// field is weakened.
+#[inline(always)]
+fn i_sq_limit(cfg: &DriveConfig, st: &DriveState, position: bool) -> Option<f32> {
+    match &cfg.weakening {
+        Some(w) => w.i_sq_limit(st.fw.i_sd_ref, position),
+        None => None,
+    }
+}
+
+/// The reference `raw` (A) with the sliding variable `s` limited to ±`l`.
+#[inline(always)]
+fn limited(raw: f32, s: f32, l: f32) -> SpeedOutput {
+    let i_sq_ref = math::clamp_sym(raw, l);
+    SpeedOutput {
+        i_sq_ref,
+        s,
+        limited: i_sq_ref != raw,
     }
 }
 
@@ -199,6 +252,7 @@ pub(super) fn inverter_off(
     cfg.flux.update_speed(&mut st.flux, f.i_dq.q, f.omega);
     cfg.flux.advance(&mut st.flux, f.i_dq.d);
     st.reset_for_inverter_off();
+    st.fw = WeakeningState::rated(cfg.motor.i_sd_ref);
     Ok(PwmCommand::Off)
 }
 
@@ -283,6 +337,7 @@ where
     let x = current_input(cfg, st, f);
     let out = ctl.output(ctl_st, &x);
     let (v_realized, duties) = limit_and_modulate(cfg, st, s, f, out.v_ref);
+    weaken(cfg, st, s, v_realized);
     let realized = CurrentRealized {
         v_ref: out.v_ref,
         v_realized,
@@ -320,6 +375,24 @@ fn current_input(cfg: &DriveConfig, st: &mut DriveState, f: &Feedback) -> Curren
         omega_s,
         omega_e,
         psi_rd,
+    }
+}
+
+/// After stage 9: the field weakener on this sample's realized voltage
+/// and bus sets i_sd* for the next sample. The realized voltage, not the
+/// reference: a switching term's excursions beyond the circle are cut, so
+/// the reference's average overstates what the machine needs. While
+/// magnetizing the weakener's state is reset at every sample (stage 4).
+#[inline(always)]
+fn weaken(cfg: &DriveConfig, st: &mut DriveState, s: &Sensed, v: Dq) {
+    if let Some(w) = &cfg.weakening {
+        let x = WeakeningInput {
+            v,
+            v_max: w.v_max_per_u_dc() * s.u_dc,
+            omega_s: st.flux.omega_s,
+            i_sq_ref: st.i_ref.q,
+        };
+        w.step(&mut st.fw, &x);
     }
 }
 

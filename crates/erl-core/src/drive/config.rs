@@ -11,6 +11,7 @@ use crate::pi::{CurrentPi, SpeedPi};
 use crate::position::PositionSmc;
 use crate::speed::SpeedSmc;
 use crate::svm::Svm;
+use crate::weakening::FieldWeakener;
 
 /// The built speed controller: the counterpart of
 /// [`SpeedLaw`](super::SpeedLaw).
@@ -57,6 +58,8 @@ pub struct DriveConfig {
     pub(super) svm: Svm,
     /// Radius of the d-priority circle per volt of bus, if that limit is on.
     pub(super) v_limit_per_u_dc: Option<f32>,
+    /// The field weakener, if it is on.
+    pub(super) weakening: Option<FieldWeakener>,
     /// The current prediction over the computation delay, if there is one.
     pub(super) predictor: Option<CurrentPredictor>,
     /// From the sample to the middle of the period the voltage is applied
@@ -146,6 +149,11 @@ impl DriveConfig {
             CurrentCtl::Smc { position, .. } => Some(position),
             CurrentCtl::Pi(_) => None,
         }
+    }
+
+    /// The field weakener, if it is on.
+    pub fn weakener(&self) -> Option<&FieldWeakener> {
+        self.weakening.as_ref()
     }
 
     /// The modulator.

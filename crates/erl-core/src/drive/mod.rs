@@ -144,7 +144,8 @@ pub const CLEAR_QUIET_PERIODS: u32 = 10;
 impl Drive {
     /// A drive in the idle mode, inverter off, offsets not yet calibrated.
     pub fn new(cfg: DriveConfig) -> Self {
-        let st = DriveState::new(cfg.flux.psi_min());
+        let mut st = DriveState::new(cfg.flux.psi_min());
+        st.fw = crate::weakening::WeakeningState::rated(cfg.motor.i_sd_ref);
         Self { cfg, st }
     }
 
@@ -365,6 +366,7 @@ impl Drive {
         };
         st.i_ref = Dq::new(self.cfg.motor.i_sd_ref, 0.0);
         st.i_ref_prev = st.i_ref;
+        st.fw = crate::weakening::WeakeningState::rated(self.cfg.motor.i_sd_ref);
         st.target = Some(mode);
         st.enter_control(mode, self.cfg.rad_per_count);
         Ok(())

@@ -14,6 +14,7 @@ use crate::position::PositionSmcSettings;
 use crate::reaching::ReachingLawSettings;
 use crate::speed::SpeedSmcSettings;
 use crate::svm::SvmSettings;
+use crate::weakening::FieldWeakeningSettings;
 
 /// The computation delay between a sample and the voltage it produces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -196,6 +197,8 @@ pub struct DriveSettings {
     pub calibration_samples: u32,
     /// Magnetizing ends when ψ̂_rd reaches this fraction of ψ_r* (0, 1).
     pub magnetized_fraction: f32,
+    /// Field weakening above base speed and on a low bus.
+    pub field_weakening: FieldWeakeningSettings,
 }
 
 impl DriveSettings {
@@ -229,6 +232,9 @@ impl DriveSettings {
             limits: FaultLimits::PAPER,
             calibration_samples: 1024,
             magnetized_fraction: 0.98,
+            // Exactly inactive below base speed with voltage reserve (every
+            // result of the paper is there), so it is on here too.
+            field_weakening: FieldWeakeningSettings::DEFAULT,
         }
     }
 
@@ -349,6 +355,19 @@ impl DriveSettings {
                 Some(f * svm.linear_limit(1.0))
             }
         };
+        let speed_i_sq_max = match self.speed_law {
+            SpeedLaw::SlidingMode => self.speed.i_sq_max,
+            SpeedLaw::Pi(p) => p.i_sq_max,
+        };
+        let weakening = self
+            .field_weakening
+            .try_build(
+                &motor,
+                t_s,
+                [speed_i_sq_max, self.position.i_sq_max],
+                v_limit_per_u_dc.unwrap_or(svm.linear_limit(1.0)),
+            )
+            .within("field_weakening")?;
         let cpr = self.encoder_counts_per_rev;
         if !(4..=(1 << 30)).contains(&cpr) {
             return Err(ParamError::new(
@@ -400,6 +419,7 @@ impl DriveSettings {
             flux,
             svm,
             v_limit_per_u_dc,
+            weakening,
             predictor: match self.delay {
                 ComputationDelay::None => None,
                 ComputationDelay::OnePeriod => Some(CurrentPredictor::new(&motor, t_s)),

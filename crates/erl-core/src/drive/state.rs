@@ -10,6 +10,7 @@ use crate::pi::{CurrentPiState, SpeedPiState};
 use crate::speed::SpeedSmcState;
 use crate::time::Instant;
 use crate::transforms::Dq;
+use crate::weakening::WeakeningState;
 
 /// The drive's mode. The integer codes are what host-sim writes in its CSV.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -101,6 +102,8 @@ pub struct DriveState {
     /// with one period of delay they were applied over the period that
     /// ends at this step's sample).
     pub(super) duties_before: [f32; 3],
+    /// The field weakener's state (i_sd* for the next sample).
+    pub(super) fw: WeakeningState,
     pub(super) speed_ref: SpeedReference,
     pub(super) pos_ref: PositionReference,
     pub(super) rec: StepRecord,
@@ -141,6 +144,7 @@ impl DriveState {
             encoder_still_time: 0.0,
             phase_open: PhaseOpenState::default(),
             duties_before: [0.0; 3],
+            fw: WeakeningState::default(),
             speed_ref: SpeedReference::default(),
             pos_ref: PositionReference::default(),
             rec: StepRecord::default(),

@@ -1,0 +1,386 @@
+//! Field weakening: the flux reference above base speed and on a low or
+//! changing bus, and the torque-current limits that go with it
+//! (docs/field-weakening.md).
+//!
+//! # The law
+//! The current controllers ask for v_dq*; the drive can realize a circle of
+//! radius r = k·u_dc (the d-priority circle of the voltage limit, k·u_dc =
+//! u_dc/√3 at fraction 1). The weakener keeps the realized voltage at the
+//! fraction m ("reserve") of that radius, with two parts:
+//!
+//! - a feed-forward from the steady-state stator equations without the
+//!   resistances, v_d = −ω_s σL_s i_sq, v_q = ω_s L_s i_sd (so ψ_rd = L_m
+//!   i_sd), which puts |v| on m·r:
+//!
+//!   i_sd,ff = √((m·r/|ω_s|)² − (σL_s i_sq*)²)/L_s,
+//!
+//!   i.e. ψ* ∝ u_dc/ω_s above base speed, following the bus at every sample;
+//! - an integrator on the voltage reserve e = m·r − |v_dq,f| (the realized
+//!   voltage, low-pass filtered over `filter_tau` by component, so a
+//!   switching term's chattering averages out before the magnitude; the
+//!   realized voltage because the limit cuts a switching term's excursions
+//!   beyond the circle, so the reference's average overstates the need;
+//!   when the limit acts, |v_dq| = r > m·r and the integral falls), Δi = g·e·T_s/(|ω_s| L_s), which
+//!   takes up what the feed-forward leaves out (the resistive drops, the flux
+//!   lag). The gain g/(|ω_s| L_s) divides out the plant's gain ω_s L_s from
+//!   i_sd to v_q, so the loop crosses over at g (rad/s) at every speed; g
+//!   stays below 1/T_r so the rotor-flux lag costs little phase. The integral
+//!   only lowers the reference (it lies in [i_sd,min − i_sd,rated, 0]), it
+//!   moves by at most `rate`·T_s per sample, and it is clamped so that the
+//!   sum stays in [i_sd,min, feed-forward] (anti-windup: it starts back up
+//!   the sample the reserve returns).
+//!
+//! i_sd* = clamp(min(i_sd,rated, i_sd,ff) + integral, i_sd,min, i_sd,rated).
+//! Below base speed with reserve the feed-forward is above rated and the
+//! integral rises to 0 and stays there: i_sd* = i_sd,rated exactly.
+//!
+//! # The torque current
+//! While the field is weakened (i_sd* < rated), |i_sq*| is limited by
+//! - the current circle √(I_max² − i_sd*²), I_max² = i_sd,rated² + i_sq,max²
+//!   (so the limit is i_sq,max at rated flux and grows as the flux falls);
+//! - maximum torque per volt: T ∝ i_sd·i_sq on the steady-state voltage
+//!   ellipse ω_s²[(L_s i_sd)² + (σL_s i_sq)²] = V² is largest at
+//!   L_s i_sd = σL_s i_sq, so beyond it more i_sq gives less torque:
+//!   |i_sq*| ≤ i_sd*·L_s/(σL_s) = i_sd*/σ.
+//!
+//! The voltage limit itself acts on i_sq through the d-priority circle (v_q
+//! gets what v_d leaves) and the speed SMC's integral, which holds while the
+//! voltage is saturated or this limit acts.
+
+use crate::error::{ParamError, require};
+use crate::math;
+use crate::motor::MotorModel;
+use crate::transforms::Dq;
+
+/// Field-weakening settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum FieldWeakeningSettings {
+    /// The flux reference stays at rated: the speed is limited by the bus.
+    Off,
+    /// Voltage feedback on the modulation reserve, with the bus and speed
+    /// feed-forward.
+    VoltageFeedback {
+        /// m: the fraction of the voltage limit's radius the demand is kept
+        /// at, in [0.5, 1).
+        reserve: f32,
+        /// g: the integrator's crossover (rad/s), in (0, 100].
+        bandwidth: f32,
+        /// Time constant of the |v_dq*| filter (s), in [0, 0.05].
+        filter_tau: f32,
+        /// Largest change of the integral (A/s), > 0.
+        rate: f32,
+        /// Lower bound of i_sd* as a fraction of rated, in [0.05, 1).
+        i_sd_min: f32,
+    },
+}
+
+impl FieldWeakeningSettings {
+    /// The drive's default: the demand at 92 % of the circle (8 % for the
+    /// current loops' switching terms and a load step), crossover 10 rad/s
+    /// (below 1/T_r = 10.8 rad/s of the paper's motor), a 10 ms filter (a
+    /// current step's voltage peak and the switching terms' chattering do
+    /// not weaken the field below base speed), 200 A/s, i_sd* ≥ 0.2 × rated
+    /// (0.2 Wb for the paper's motor, where the MTPV limit i_sd/σ = 10.8 A
+    /// still exceeds the current limit).
+    pub const DEFAULT: Self = Self::VoltageFeedback {
+        reserve: 0.92,
+        bandwidth: 10.0,
+        filter_tau: 0.01,
+        rate: 200.0,
+        i_sd_min: 0.2,
+    };
+
+    /// Validates and builds the weakener for `motor` at the sample period
+    /// `t_s` (s); `i_sq_max` (A) is the torque-current limit of the speed and
+    /// position controllers (they set the current circle), `v_max_per_u_dc`
+    /// the voltage limit's radius per volt of bus. `None` when off.
+    pub fn try_build(
+        &self,
+        motor: &MotorModel,
+        t_s: f32,
+        i_sq_max: [f32; 2],
+        v_max_per_u_dc: f32,
+    ) -> Result<Option<FieldWeakener>, ParamError> {
+        let Self::VoltageFeedback {
+            reserve,
+            bandwidth,
+            filter_tau,
+            rate,
+            i_sd_min,
+        } = *self
+        else {
+            return Ok(None);
+        };
+        let reserve = require(
+            "reserve",
+            reserve,
+            (0.5..1.0).contains(&reserve),
+            "in [0.5, 1)",
+        )?;
+        let g = require(
+            "bandwidth",
+            bandwidth,
+            bandwidth > 0.0 && bandwidth <= 100.0,
+            "in (0, 100] rad/s",
+        )?;
+        let tau = require(
+            "filter_tau",
+            filter_tau,
+            (0.0..=0.05).contains(&filter_tau),
+            "in [0, 0.05] s",
+        )?;
+        let rate = require("rate", rate, rate > 0.0 && rate.is_finite(), "> 0 A/s")?;
+        let min = require(
+            "i_sd_min",
+            i_sd_min,
+            (0.05..1.0).contains(&i_sd_min),
+            "in [0.05, 1) of rated",
+        )?;
+        let rated = motor.i_sd_ref;
+        let l_s = motor.params.l_s;
+        Ok(Some(FieldWeakener {
+            v_max_per_u_dc,
+            reserve,
+            sigma_l_s: motor.sigma_l_s,
+            inv_l_s: 1.0 / l_s,
+            g_t_s_over_l_s: g * t_s / l_s,
+            alpha: t_s / (tau + t_s),
+            step_max: rate * t_s,
+            i_sd_rated: rated,
+            i_sd_min: min * rated,
+            i_max2: [
+                rated * rated + i_sq_max[0] * i_sq_max[0],
+                rated * rated + i_sq_max[1] * i_sq_max[1],
+            ],
+            inv_sigma: 1.0 / motor.sigma,
+        }))
+    }
+}
+
+/// The smallest |ω_s| (rad/s, electrical) the feed-forward and the gain
+/// divide by: at standstill the feed-forward is then far above rated.
+const OMEGA_S_MIN: f32 = 1.0;
+
+/// A validated field weakener.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FieldWeakener {
+    v_max_per_u_dc: f32,
+    reserve: f32,
+    sigma_l_s: f32,
+    inv_l_s: f32,
+    /// g·T_s/L_s (A·rad/(V·s)): the integrator gain times |ω_s|.
+    g_t_s_over_l_s: f32,
+    /// The filter's T_s/(τ + T_s).
+    alpha: f32,
+    step_max: f32,
+    i_sd_rated: f32,
+    i_sd_min: f32,
+    /// I_max² (A²) in speed and in position mode.
+    i_max2: [f32; 2],
+    inv_sigma: f32,
+}
+
+/// State of the weakener.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WeakeningState {
+    /// The flux-current reference i_sd* for the next sample (A).
+    pub i_sd_ref: f32,
+    /// The integral, ≤ 0 (A).
+    pub integral: f32,
+    /// The filtered v_dq* (V).
+    pub v_filtered: Dq,
+}
+
+impl WeakeningState {
+    /// At rated flux: i_sd* = `i_sd_rated` (A), nothing integrated.
+    pub fn rated(i_sd_rated: f32) -> Self {
+        Self {
+            i_sd_ref: i_sd_rated,
+            integral: 0.0,
+            v_filtered: Dq::new(0.0, 0.0),
+        }
+    }
+}
+
+/// What one weakener step sees.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WeakeningInput {
+    /// The voltage realized this sample (V, in the frame): the current
+    /// controllers' v_dq* after the voltage limit and the modulator.
+    pub v: Dq,
+    /// Radius of the voltage limit at this sample's bus (V).
+    pub v_max: f32,
+    /// Frame speed ω_s (rad/s, electrical).
+    pub omega_s: f32,
+    /// The torque-current reference i_sq* (A).
+    pub i_sq_ref: f32,
+}
+
+impl FieldWeakener {
+    /// The rated flux current (A).
+    pub fn i_sd_rated(&self) -> f32 {
+        self.i_sd_rated
+    }
+
+    /// The voltage limit's radius per volt of bus.
+    pub fn v_max_per_u_dc(&self) -> f32 {
+        self.v_max_per_u_dc
+    }
+
+    /// The lower bound of i_sd* (A).
+    pub fn i_sd_min(&self) -> f32 {
+        self.i_sd_min
+    }
+
+    /// One sample: the filter, the feed-forward, the integral, i_sd*.
+    #[inline(always)]
+    pub fn step(&self, st: &mut WeakeningState, x: &WeakeningInput) {
+        let v = &mut st.v_filtered;
+        v.d += self.alpha * (x.v.d - v.d);
+        v.q += self.alpha * (x.v.q - v.q);
+        let v_demand = math::sqrt(v.d * v.d + v.q * v.q);
+        let inv_w = 1.0 / math::max(math::abs(x.omega_s), OMEGA_S_MIN);
+        let v_avail = self.reserve * x.v_max;
+        let a = v_avail * inv_w;
+        let b = self.sigma_l_s * x.i_sq_ref;
+        let ff = math::sqrt(math::max(a * a - b * b, 0.0)) * self.inv_l_s;
+        let base = math::min(ff, self.i_sd_rated);
+        let e = v_avail - v_demand;
+        let d = math::clamp_sym(self.g_t_s_over_l_s * inv_w * e, self.step_max);
+        // Anti-windup: the sum stays in [i_sd,min, base], so the integral
+        // starts back up the sample the reserve returns.
+        st.integral = math::max(math::min(st.integral + d, 0.0), self.i_sd_min - base);
+        st.i_sd_ref = math::max(
+            math::min(base + st.integral, self.i_sd_rated),
+            self.i_sd_min,
+        );
+    }
+
+    /// The torque-current limit at the flux current `i_sd_ref` (A) while the
+    /// field is weakened (`None` at rated flux: the controllers' own limit
+    /// holds): the current circle and maximum torque per volt. `position`
+    /// selects the position controller's circle.
+    #[inline(always)]
+    pub fn i_sq_limit(&self, i_sd_ref: f32, position: bool) -> Option<f32> {
+        if i_sd_ref >= self.i_sd_rated {
+            return None;
+        }
+        let i_max2 = self.i_max2[position as usize];
+        let circle = math::sqrt(math::max(i_max2 - i_sd_ref * i_sd_ref, 0.0));
+        Some(math::min(circle, i_sd_ref * self.inv_sigma))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motor::MotorParams;
+
+    fn weakener() -> (MotorModel, FieldWeakener) {
+        let m = MotorParams::PAPER.try_build().unwrap();
+        let w = FieldWeakeningSettings::DEFAULT
+            .try_build(&m, 2e-4, [7.0, 7.0], 1.0 / 3f32.sqrt())
+            .unwrap()
+            .unwrap();
+        (m, w)
+    }
+
+    /// Runs the weakener on a static "plant" v = ω_s·√((L_s i_sd)² +
+    /// (σL_s i_sq)²) until it settles.
+    fn settle(w: &FieldWeakener, m: &MotorModel, omega_s: f32, v_max: f32, i_sq: f32) -> f32 {
+        let mut st = WeakeningState::rated(m.i_sd_ref);
+        for _ in 0..50_000 {
+            let vd = omega_s * m.sigma_l_s * i_sq;
+            let vq = omega_s * m.params.l_s * st.i_sd_ref + 5.0;
+            let x = WeakeningInput {
+                v: Dq::new(-vd, vq),
+                v_max,
+                omega_s,
+                i_sq_ref: i_sq,
+            };
+            w.step(&mut st, &x);
+        }
+        st.i_sd_ref
+    }
+
+    #[test]
+    fn below_base_speed_the_reference_stays_exactly_rated() {
+        let (m, w) = weakener();
+        // 100 rad/s on 540 V: |v| ≈ 236 V against 0.92·311.8 = 286.8 V.
+        assert_eq!(settle(&w, &m, 212.0, 311.77, 7.0), m.i_sd_ref);
+        assert_eq!(w.i_sq_limit(m.i_sd_ref, false), None);
+    }
+
+    #[test]
+    fn above_base_speed_the_demand_settles_on_the_reserve() {
+        let (m, w) = weakener();
+        // 150 rad/s on 325 V, 3 A of torque current.
+        let (omega_s, v_max) = (310.0, 325.0 / 3f32.sqrt());
+        let i_sd = settle(&w, &m, omega_s, v_max, 3.0);
+        let vd = omega_s * m.sigma_l_s * 3.0;
+        let vq = omega_s * m.params.l_s * i_sd + 5.0;
+        let v = (vd * vd + vq * vq).sqrt();
+        assert!((v - 0.92 * v_max).abs() < 0.05, "|v| = {v} V");
+        assert!(i_sd < 0.6 * m.i_sd_ref && i_sd > w.i_sd_min(), "{i_sd}");
+    }
+
+    #[test]
+    fn the_reference_stops_at_its_lower_bound() {
+        let (m, w) = weakener();
+        let i_sd = settle(&w, &m, 3000.0, 100.0, 0.0);
+        assert_eq!(i_sd, w.i_sd_min());
+        assert!((w.i_sd_min() - 0.2 * m.i_sd_ref).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_torque_current_is_limited_by_the_circle_and_by_mtpv() {
+        let (m, w) = weakener();
+        // The circle: √(6.1875² + 7² − 3²) = 8.8479 A.
+        let l = w.i_sq_limit(3.0, false).unwrap();
+        assert!((l - 8.8479).abs() < 1e-3, "{l}");
+        // Deep: i_sd = 0.5 A, i_sd/σ = 4.379 A < the circle's 9.33 A.
+        let l = w.i_sq_limit(0.5, true).unwrap();
+        assert!((l - 0.5 / m.sigma).abs() < 1e-4, "{l}");
+    }
+
+    #[test]
+    fn settings_are_validated_by_name() {
+        let m = MotorParams::PAPER.try_build().unwrap();
+        let base = FieldWeakeningSettings::DEFAULT;
+        let FieldWeakeningSettings::VoltageFeedback {
+            reserve,
+            bandwidth,
+            filter_tau,
+            rate,
+            i_sd_min,
+        } = base
+        else {
+            unreachable!()
+        };
+        let cases = [
+            ("reserve", 1.0, bandwidth, filter_tau, rate, i_sd_min),
+            ("bandwidth", reserve, 0.0, filter_tau, rate, i_sd_min),
+            ("filter_tau", reserve, bandwidth, -1.0, rate, i_sd_min),
+            ("rate", reserve, bandwidth, filter_tau, f32::NAN, i_sd_min),
+            ("i_sd_min", reserve, bandwidth, filter_tau, rate, 1.0),
+        ];
+        for (name, reserve, bandwidth, filter_tau, rate, i_sd_min) in cases {
+            let s = FieldWeakeningSettings::VoltageFeedback {
+                reserve,
+                bandwidth,
+                filter_tau,
+                rate,
+                i_sd_min,
+            };
+            let e = s
+                .try_build(&m, 2e-4, [7.0, 7.0], 1.0 / 3f32.sqrt())
+                .unwrap_err();
+            assert_eq!(e.name(), name);
+        }
+        assert_eq!(
+            FieldWeakeningSettings::Off.try_build(&m, 2e-4, [7.0, 7.0], 1.0 / 3f32.sqrt()),
+            Ok(None)
+        );
+    }
+}
