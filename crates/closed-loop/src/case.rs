@@ -51,6 +51,9 @@ pub struct Event {
     pub machine: MachineParams,
     /// The free mechanics from then on, if they change.
     pub mechanics: Option<MechanicsParams>,
+    /// The bus voltage from then on (V), if it changes: a stiff bus jumps to
+    /// it, a capacitor's source changes to it.
+    pub u_dc: Option<f64>,
 }
 
 /// How the run starts.

@@ -10,7 +10,7 @@ use erl_core::{
     SpeedReference,
 };
 use im_plant::Rng;
-use im_plant::plant::{LoadTorque, Mechanics, Plant};
+use im_plant::plant::{DcLink, LoadTorque, Mechanics, Plant};
 
 use crate::board::{HostBoard, ShuntRinging, SimBoard};
 use crate::case::{Case, CaseError, Cursor, Event, Start, Step};
@@ -92,6 +92,16 @@ pub fn apply_event(plant: &mut Plant, ev: &Event) -> Result<(), im_plant::PlantP
     plant.set_machine(ev.machine)?;
     if let (Some(m), Mechanics::Free(_)) = (ev.mechanics, plant.params().mechanics) {
         plant.set_mechanics(Mechanics::Free(m))?;
+    }
+    if let Some(u) = ev.u_dc {
+        plant.set_dc_link(match plant.params().dc_link {
+            DcLink::Stiff(_) => DcLink::Stiff(u),
+            DcLink::Capacitor { c, r_source, .. } => DcLink::Capacitor {
+                c,
+                u_source: u,
+                r_source,
+            },
+        })?;
     }
     Ok(())
 }

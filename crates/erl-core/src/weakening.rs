@@ -21,18 +21,19 @@
 //!   realized voltage because the limit cuts a switching term's excursions
 //!   beyond the circle, so the reference's average overstates the need;
 //!   when the limit acts, |v_dq| = r > m·r and the integral falls), Δi = g·e·T_s/(|ω_s| L_s), which
-//!   takes up what the feed-forward leaves out (the resistive drops, the flux
-//!   lag). The gain g/(|ω_s| L_s) divides out the plant's gain ω_s L_s from
+//!   takes up what the feed-forward leaves out (the resistive drops and the
+//!   current loop's error, which make it conservative, and the flux lag,
+//!   which makes it optimistic while the flux falls). The gain g/(|ω_s| L_s) divides out the plant's gain ω_s L_s from
 //!   i_sd to v_q, so the loop crosses over at g (rad/s) at every speed; g
-//!   stays below 1/T_r so the rotor-flux lag costs little phase. The integral
-//!   only lowers the reference (it lies in [i_sd,min − i_sd,rated, 0]), it
-//!   moves by at most `rate`·T_s per sample, and it is clamped so that the
-//!   sum stays in [i_sd,min, feed-forward] (anti-windup: it starts back up
-//!   the sample the reserve returns).
+//!   stays within a few 1/T_r so the rotor-flux lag costs little phase. The integral
+//!   moves by at most `rate`·T_s per sample and is clamped so that the sum
+//!   stays in [i_sd,min, i_sd,rated] (anti-windup: it turns back the sample
+//!   the reserve does).
 //!
 //! i_sd* = clamp(min(i_sd,rated, i_sd,ff) + integral, i_sd,min, i_sd,rated).
-//! Below base speed with reserve the feed-forward is above rated and the
-//! integral rises to 0 and stays there: i_sd* = i_sd,rated exactly.
+//! Below base speed with reserve the feed-forward is above rated, so base =
+//! rated, the integral's upper bound is 0 and it rises to 0 and stays there:
+//! i_sd* = i_sd,rated exactly.
 //!
 //! # The torque current
 //! While the field is weakened (i_sd* < rated), |i_sq*| is limited by
@@ -77,15 +78,16 @@ pub enum FieldWeakeningSettings {
 
 impl FieldWeakeningSettings {
     /// The drive's default: the demand at 92 % of the circle (8 % for the
-    /// current loops' switching terms and a load step), crossover 10 rad/s
-    /// (below 1/T_r = 10.8 rad/s of the paper's motor), a 10 ms filter (a
+    /// current loops' switching terms and a load step), crossover 20 rad/s
+    /// (about 2/T_r of the paper's motor: at 10 rad/s the flux that a
+    /// reversal leaves too low takes 0.4 s to recover), a 10 ms filter (a
     /// current step's voltage peak and the switching terms' chattering do
     /// not weaken the field below base speed), 200 A/s, i_sd* ≥ 0.2 × rated
     /// (0.2 Wb for the paper's motor, where the MTPV limit i_sd/σ = 10.8 A
     /// still exceeds the current limit).
     pub const DEFAULT: Self = Self::VoltageFeedback {
         reserve: 0.92,
-        bandwidth: 10.0,
+        bandwidth: 20.0,
         filter_tau: 0.01,
         rate: 200.0,
         i_sd_min: 0.2,
@@ -186,7 +188,8 @@ pub struct FieldWeakener {
 pub struct WeakeningState {
     /// The flux-current reference i_sd* for the next sample (A).
     pub i_sd_ref: f32,
-    /// The integral, ≤ 0 (A).
+    /// The integral (A), in [i_sd,min − base, i_sd,rated − base] with base
+    /// = min(feed-forward, rated).
     pub integral: f32,
     /// The filtered v_dq* (V).
     pub v_filtered: Dq,
@@ -248,9 +251,12 @@ impl FieldWeakener {
         let base = math::min(ff, self.i_sd_rated);
         let e = v_avail - v_demand;
         let d = math::clamp_sym(self.g_t_s_over_l_s * inv_w * e, self.step_max);
-        // Anti-windup: the sum stays in [i_sd,min, base], so the integral
-        // starts back up the sample the reserve returns.
-        st.integral = math::max(math::min(st.integral + d, 0.0), self.i_sd_min - base);
+        // Anti-windup: the sum stays in [i_sd,min, i_sd,rated], so the
+        // integral turns the sample the reserve does.
+        st.integral = math::max(
+            math::min(st.integral + d, self.i_sd_rated - base),
+            self.i_sd_min - base,
+        );
         st.i_sd_ref = math::max(
             math::min(base + st.integral, self.i_sd_rated),
             self.i_sd_min,

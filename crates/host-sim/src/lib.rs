@@ -25,6 +25,7 @@ pub mod scenario;
 pub mod sim;
 pub mod sweep;
 pub mod virtual_board;
+pub mod weakening;
 
 use std::fs;
 use std::path::{Path, PathBuf};

@@ -126,6 +126,8 @@ pub struct Metrics {
     pub worst_steady_state_error: f64,
     /// Largest overshoot over all steps (reference unit).
     pub worst_overshoot: f64,
+    /// Field weakening, if the field was weakened.
+    pub weakening: Option<crate::weakening::WeakeningMetrics>,
 }
 
 fn fault_text<S: serde::Serializer>(f: &Option<Fault>, s: S) -> Result<S::Ok, S::Error> {
@@ -345,6 +347,7 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
         chattering,
         worst_steady_state_error,
         worst_overshoot,
+        weakening: crate::weakening::compute(sc, run),
     }
 }
 
@@ -460,6 +463,9 @@ pub fn table(m: &Metrics) -> String {
         "  chattering: TV(u_sq) {:.3e} V/s, TV(i_sq*) {:.3e} A/s, torque ripple {:.4} N·m RMS",
         c.tv_u_sq, c.tv_i_sq_ref, c.torque_ripple_rms
     );
+    if let Some(w) = &m.weakening {
+        s.push_str(&crate::weakening::table(w));
+    }
     s
 }
 

@@ -21,7 +21,12 @@ fn event() -> impl Strategy<Value = String> {
         Just("l_r"),
         Just("l_m")
     ];
-    let table = prop_oneof![Just("machine"), Just("machine_scale"), Just("mechanics")];
+    let table = prop_oneof![
+        Just("machine"),
+        Just("machine_scale"),
+        Just("mechanics"),
+        Just("u_dc")
+    ];
     (
         -0.001f64..0.05,
         table,
@@ -42,6 +47,7 @@ fn event() -> impl Strategy<Value = String> {
             };
             let body = match table {
                 "mechanics" => format!("mechanics = {{ {mech} = {} }}", toml(mv)),
+                "u_dc" => format!("u_dc = {}", toml(540.0 * v)),
                 t => format!("{t} = {{ {field} = {} }}", toml(v)),
             };
             format!("[[events]]\nat = {}\n{body}\n", toml(at))

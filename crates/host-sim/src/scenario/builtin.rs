@@ -41,6 +41,16 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "speed-steps-paper-digital",
         include_str!("../../scenarios/speed-steps-paper-digital.toml"),
     ),
+    ("fw-325v", include_str!("../../scenarios/fw-325v.toml")),
+    ("fw-540v", include_str!("../../scenarios/fw-540v.toml")),
+    (
+        "fw-reversal",
+        include_str!("../../scenarios/fw-reversal.toml"),
+    ),
+    (
+        "fw-bus-sag",
+        include_str!("../../scenarios/fw-bus-sag.toml"),
+    ),
 ];
 
 /// The first line of each built-in scenario's `description`.

@@ -8,8 +8,10 @@
 //!   `switching`, `epsilon`), which keeps every field whichever law and
 //!   switching it selects, so a file is valid or not as a whole and the
 //!   comparison can switch a law without losing its other values;
-//! - the flat `reference_derivative = { enabled, tau }` and
-//!   `voltage_limit = { kind, fraction }` forms of erl-core's enums.
+//! - the flat `reference_derivative = { enabled, tau }`,
+//!   `voltage_limit = { kind, fraction }` and `field_weakening = { kind,
+//!   reserve, bandwidth, filter_tau, rate, i_sd_min }` forms of erl-core's
+//!   enums.
 
 use erl_core::current::CurrentSmcSettings;
 use erl_core::irfoc::FluxModelSettings;
@@ -19,6 +21,7 @@ use erl_core::position::PositionSmcSettings;
 use erl_core::reaching::{ReachingLawSettings, Shape, Switching};
 use erl_core::speed::SpeedSmcSettings;
 use erl_core::svm::SvmSettings;
+use erl_core::weakening::FieldWeakeningSettings;
 use erl_core::{
     CurrentLaw, DriveSettings, LoadCompensation, ReferenceDerivative, SpeedLaw, VoltageLimit,
 };
@@ -69,6 +72,8 @@ pub struct ControllerSection {
     pub calibration_samples: u32,
     /// End of magnetizing, fraction of ψ_r*.
     pub magnetized_fraction: f32,
+    /// Field weakening (on by default; no scenario needs the key).
+    pub field_weakening: FieldWeakeningSection,
 }
 
 /// The settings every default of the file comes from: the paper's.
@@ -98,6 +103,7 @@ impl Default for ControllerSection {
             limits: d.limits,
             calibration_samples: d.calibration_samples,
             magnetized_fraction: d.magnetized_fraction,
+            field_weakening: FieldWeakeningSection::default(),
         }
     }
 }
@@ -133,6 +139,7 @@ impl ControllerSection {
         d.limits = self.limits;
         d.calibration_samples = self.calibration_samples;
         d.magnetized_fraction = self.magnetized_fraction;
+        d.field_weakening = self.field_weakening.settings();
         d
     }
 
@@ -485,6 +492,78 @@ impl VoltageLimitSection {
                 fraction: self.fraction,
             },
             VoltageLimitKind::Hexagon => VoltageLimit::Hexagon,
+        }
+    }
+}
+
+/// `[controller.field_weakening]`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FieldWeakeningSection {
+    /// `voltage-feedback` or `off`.
+    pub kind: FieldWeakeningKind,
+    /// Fraction of the voltage limit's radius the voltage is kept at.
+    pub reserve: f32,
+    /// The integrator's crossover (rad/s).
+    pub bandwidth: f32,
+    /// The voltage filter's time constant (s).
+    pub filter_tau: f32,
+    /// Largest change of the integral (A/s).
+    pub rate: f32,
+    /// Lower bound of i_sd*, fraction of rated.
+    pub i_sd_min: f32,
+}
+
+/// Field weakening.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum FieldWeakeningKind {
+    /// Voltage feedback on the modulation reserve.
+    VoltageFeedback,
+    /// The flux reference stays at rated.
+    Off,
+}
+
+impl Default for FieldWeakeningSection {
+    fn default() -> Self {
+        let (kind, fw) = match PAPER.field_weakening {
+            FieldWeakeningSettings::Off => {
+                (FieldWeakeningKind::Off, FieldWeakeningSettings::DEFAULT)
+            }
+            fw => (FieldWeakeningKind::VoltageFeedback, fw),
+        };
+        let FieldWeakeningSettings::VoltageFeedback {
+            reserve,
+            bandwidth,
+            filter_tau,
+            rate,
+            i_sd_min,
+        } = fw
+        else {
+            unreachable!("DEFAULT is the voltage feedback")
+        };
+        Self {
+            kind,
+            reserve,
+            bandwidth,
+            filter_tau,
+            rate,
+            i_sd_min,
+        }
+    }
+}
+
+impl FieldWeakeningSection {
+    fn settings(&self) -> FieldWeakeningSettings {
+        match self.kind {
+            FieldWeakeningKind::Off => FieldWeakeningSettings::Off,
+            FieldWeakeningKind::VoltageFeedback => FieldWeakeningSettings::VoltageFeedback {
+                reserve: self.reserve,
+                bandwidth: self.bandwidth,
+                filter_tau: self.filter_tau,
+                rate: self.rate,
+                i_sd_min: self.i_sd_min,
+            },
         }
     }
 }

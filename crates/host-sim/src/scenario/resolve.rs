@@ -161,6 +161,7 @@ fn events(
                 at: ev.at,
                 machine,
                 mechanics: changed,
+                u_dc: ev.u_dc,
             }
         })
         .collect();

@@ -434,6 +434,10 @@ pub struct EventSection {
     /// Shaft parameters to change.
     #[serde(default)]
     pub mechanics: Option<MechanicsPatch>,
+    /// The bus voltage from then on (V): a stiff bus jumps to it, a
+    /// capacitor link's source changes to it.
+    #[serde(default)]
+    pub u_dc: Option<f64>,
 }
 
 /// A partial `[plant.machine]`.

@@ -365,6 +365,7 @@ pub(super) fn events(
             };
             let key = match x.path.segments() {
                 ["mechanics", field] => format!("events[{k}].mechanics.{field}"),
+                _ if name.starts_with("dc_link") && f.u_dc.is_some() => format!("events[{k}].u_dc"),
                 _ if sets(&f.machine_scale) => format!("events[{k}].machine_scale.{name}"),
                 _ if sets(&f.machine) => format!("events[{k}].machine.{name}"),
                 _ => format!("events[{k}]"),
