@@ -63,19 +63,31 @@ fn the_firmwares_drive_runs_the_speed_steps_on_the_ipm15b_at_390_v() {
         sc.case.drive.sensing,
         erl_drive::core::CurrentSensing::Selected { .. }
     ));
+    // 100 rad/s with 10 N·m needs 224 V of the 225 V that 390 V gives: the
+    // field weakener keeps its 8 % reserve by lowering the flux 2.7 %
+    // (docs/field-weakening.md); the speed bounds are those of 540 V.
     let (_, m) = run(&sc);
-    common::assert_speed_steps_bounds(&m);
+    common::assert_speed_steps_bounds_with_flux(&m, 3.5);
     // Three fixed shunts need the duty limited to keep every window at
     // least dead time + Tnoise + Trise wide (95.5 %): then 100 rad/s at
     // rated flux and 10 N·m needs more than the limited voltage, and the
-    // drive stays safe but sags there while it tracks 50 rad/s.
+    // drive stays safe but sags there while it tracks 50 rad/s; with the
+    // field weakened it holds 100 rad/s too.
     let mut capped = sc;
     capped.case.drive.sensing = erl_drive::core::CurrentSensing::ThreePhase;
     capped.case.drive.svm.duty_max = 1.0 - STEVAL_IPM15B.min_low_side_window();
-    let (_, m) = run(&capped);
+    let mut rated = capped.clone();
+    rated.case.drive.field_weakening = erl_drive::core::weakening::FieldWeakeningSettings::Off;
+    let (_, m) = run(&rated);
     assert!(m.fault.is_none(), "{:?}", m.fault);
     assert!(m.steps[0].steady_state_error_max > 1.0, "{:?}", m.steps[0]);
     assert!(m.steps[1].steady_state_error_max < 0.05, "{:?}", m.steps[1]);
+    let (_, m) = run(&capped);
+    assert!(m.fault.is_none(), "{:?}", m.fault);
+    assert!(m.weakening.is_some());
+    for s in &m.steps {
+        assert!(s.steady_state_error_max < 0.05, "{s:?}");
+    }
 }
 
 /// The paper's scenarios through `--board steval-ipm15b` at 390 V: the
@@ -84,7 +96,7 @@ fn the_firmwares_drive_runs_the_speed_steps_on_the_ipm15b_at_390_v() {
 fn through_the_ipm15b_board_the_papers_scenarios_meet_their_bounds() {
     let board = [("board", "steval-ipm15b"), ("plant.dc_link.u_dc", "390")];
     let (_, m) = run(&load("speed-steps", &board));
-    common::assert_speed_steps_bounds(&m);
+    common::assert_speed_steps_bounds_with_flux(&m, 3.5);
     let (_, m) = run(&load("position-square", &board));
     assert!(m.fault.is_none(), "{:?}", m.fault);
     assert_eq!(m.steps.len(), 3);
@@ -114,15 +126,26 @@ fn through_the_ipm15b_board_the_papers_scenarios_meet_their_bounds() {
 }
 
 #[test]
-fn on_rectified_230_v_mains_the_paper_motor_is_voltage_limited_at_100_rad_s() {
+fn on_rectified_230_v_mains_the_paper_motor_holds_100_rad_s_by_weakening_the_field() {
     // 325 V: the back-EMF at 100 rad/s with rated flux and 10 N·m needs more
-    // than u_dc/√3 per phase. The drive stays safe (no fault) but cannot
-    // hold 100 rad/s.
-    let (_, m) = run(&on_the_ipm15b(325.0));
+    // than u_dc/√3 per phase. At rated flux the drive stays safe (no fault)
+    // but cannot hold 100 rad/s; the field weakener lowers the flux and
+    // holds it.
+    let mut rated = on_the_ipm15b(325.0);
+    rated.case.drive.field_weakening = erl_drive::core::weakening::FieldWeakeningSettings::Off;
+    let (_, m) = run(&rated);
     assert!(m.fault.is_none(), "{:?}", m.fault);
     assert!(m.steps[0].steady_state_error_max > 1.0, "{:?}", m.steps[0]);
     // 50 rad/s is within reach.
     assert!(m.steps[1].steady_state_error_max < 0.05, "{:?}", m.steps[1]);
+    // Held within 0.5 rad/s (0.31 at −100 rad/s, where the flux is still
+    // settling at the end of the 0.4 s segment).
+    let (_, m) = run(&on_the_ipm15b(325.0));
+    assert!(m.fault.is_none(), "{:?}", m.fault);
+    assert!(m.weakening.is_some());
+    for s in &m.steps {
+        assert!(s.steady_state_error_max < 0.5, "{s:?}");
+    }
 }
 
 #[test]

@@ -36,6 +36,13 @@ pub fn mean(r: &DriveRun, t0: f64, t1: f64, f: impl Fn(&erl_drive::sim::sim::Row
 /// shared by every test that runs it on other terms (the firmware's
 /// settings, the emulated processor).
 pub fn assert_speed_steps_bounds(m: &Metrics) {
+    assert_speed_steps_bounds_with_flux(m, 2.0);
+}
+
+/// The same with the flux within `flux_pct` % of rated: on a bus where
+/// 100 rad/s with 10 N·m is at the voltage limit the field weakener lowers
+/// the flux to keep its voltage reserve.
+pub fn assert_speed_steps_bounds_with_flux(m: &Metrics, flux_pct: f64) {
     assert!(m.fault.is_none(), "{:?}", m.fault);
     assert_eq!(m.steps.len(), 3);
     for s in &m.steps {
@@ -48,5 +55,5 @@ pub fn assert_speed_steps_bounds(m: &Metrics) {
     }
     let l = &m.load_steps[0];
     assert!(l.dip < 3.0 && l.recovery_time.unwrap() < 0.05, "{l:?}");
-    assert!(m.flux.max_error_pct.abs() < 2.0, "{:?}", m.flux);
+    assert!(m.flux.max_error_pct.abs() < flux_pct, "{:?}", m.flux);
 }

@@ -14,9 +14,16 @@ use host_sim::scenario::Scenario;
 /// `name` on the STEVAL-IPM15B at 390 V (the board allows 125–400 V):
 /// ringing on, phase selection over its 4.5 % window, full duty range.
 fn on_the_ipm15b(name: &str) -> Scenario {
+    // At rated flux (field weakening off): 100 rad/s with 10 N·m then needs
+    // the whole circle, and the sensing is tested at the hexagon's edge for
+    // as long as the scenario gives (the weakener would keep 8 % reserve).
     let set = [
         ("board".to_string(), "steval-ipm15b".to_string()),
         ("plant.dc_link.u_dc".to_string(), "390".to_string()),
+        (
+            "controller.field_weakening.kind".to_string(),
+            "\"off\"".to_string(),
+        ),
     ];
     let sc = Scenario::load(name, &set).unwrap_or_else(|e| panic!("{e}"));
     assert!(matches!(
