@@ -25,6 +25,8 @@
 //! - [`pi`]: the PI cascade the sliding-mode controllers are compared with.
 //! - [`svm`]: space-vector modulation with angle-keeping overmodulation.
 //! - [`design`]: every gain from the motor, its nameplate and the board.
+//! - [`weakening`]: field weakening on the voltage reserve, and the
+//!   torque-current limits of the weakened field.
 //! - [`drive`]: modes, the cascade, fault checks; [`fault`]: what can go
 //!   wrong; [`time`]: time as an explicit input.
 //! - [`hal`]: the hardware traits the firmware and host-sim implement, and
@@ -81,6 +83,7 @@ pub mod speed;
 pub mod svm;
 pub mod time;
 pub mod transforms;
+pub mod weakening;
 
 pub use drive::{
     CLEAR_QUIET_PERIODS, Command, CommandError, CommissionDone, CommissionStage, ComputationDelay,

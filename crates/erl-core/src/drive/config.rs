@@ -11,6 +11,7 @@ use crate::pi::{CurrentPi, SpeedPi};
 use crate::position::PositionSmc;
 use crate::speed::SpeedSmc;
 use crate::svm::Svm;
+use crate::weakening::FieldWeakener;
 
 /// The built speed controller: the counterpart of
 /// [`SpeedLaw`](super::SpeedLaw).
@@ -59,6 +60,8 @@ pub struct DriveConfig {
     pub(super) v_limit_per_u_dc: Option<f32>,
     /// The inverter's error per leg (V) and 1/i_0 (1/A), if fed forward.
     pub(super) inverter_comp: Option<(f32, f32)>,
+    /// The field weakener, if it is on.
+    pub(super) weakening: Option<FieldWeakener>,
     /// The current prediction over the computation delay, if there is one.
     pub(super) predictor: Option<CurrentPredictor>,
     /// From the sample to the middle of the period the voltage is applied
@@ -148,6 +151,11 @@ impl DriveConfig {
             CurrentCtl::Smc { position, .. } => Some(position),
             CurrentCtl::Pi(_) => None,
         }
+    }
+
+    /// The field weakener, if it is on.
+    pub fn weakener(&self) -> Option<&FieldWeakener> {
+        self.weakening.as_ref()
     }
 
     /// The modulator.

@@ -14,6 +14,7 @@ use crate::position::PositionSmcSettings;
 use crate::reaching::ReachingLawSettings;
 use crate::speed::SpeedSmcSettings;
 use crate::svm::SvmSettings;
+use crate::weakening::FieldWeakeningSettings;
 
 /// The computation delay between a sample and the voltage it produces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -224,6 +225,8 @@ pub struct DriveSettings {
     pub magnetized_fraction: f32,
     /// The inverter's voltage error fed forward.
     pub inverter_compensation: InverterCompensation,
+    /// Field weakening above base speed and on a low bus.
+    pub field_weakening: FieldWeakeningSettings,
 }
 
 impl DriveSettings {
@@ -258,6 +261,9 @@ impl DriveSettings {
             calibration_samples: 1024,
             magnetized_fraction: 0.98,
             inverter_compensation: InverterCompensation::Off,
+            // Exactly inactive below base speed with voltage reserve (every
+            // result of the paper is there), so it is on here too.
+            field_weakening: FieldWeakeningSettings::DEFAULT,
         }
     }
 
@@ -392,6 +398,19 @@ impl DriveSettings {
                 Some((volts, 1.0 / i_0))
             }
         };
+        let speed_i_sq_max = match self.speed_law {
+            SpeedLaw::SlidingMode => self.speed.i_sq_max,
+            SpeedLaw::Pi(p) => p.i_sq_max,
+        };
+        let weakening = self
+            .field_weakening
+            .try_build(
+                &motor,
+                t_s,
+                [speed_i_sq_max, self.position.i_sq_max],
+                v_limit_per_u_dc.unwrap_or(svm.linear_limit(1.0)),
+            )
+            .within("field_weakening")?;
         let cpr = self.encoder_counts_per_rev;
         if !(4..=(1 << 30)).contains(&cpr) {
             return Err(ParamError::new(
@@ -444,6 +463,7 @@ impl DriveSettings {
             svm,
             v_limit_per_u_dc,
             inverter_comp,
+            weakening,
             predictor: match self.delay {
                 ComputationDelay::None => None,
                 ComputationDelay::OnePeriod => Some(CurrentPredictor::new(&motor, t_s)),
