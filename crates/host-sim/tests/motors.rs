@@ -35,7 +35,11 @@ fn load(name: &str) -> Scenario {
     let motor = motor_dir().join(format!("{name}.toml"));
     // Relative to the extending file's directory.
     let rel = pathdiff(&motor, &sub);
-    let file = sub.join(format!("{name}-case.toml"));
+    // One file per call: the tests run in parallel threads, and a file
+    // rewritten while another thread reads it reads empty.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let file = sub.join(format!("{name}-case-{k}.toml"));
     std::fs::write(
         &file,
         format!(
