@@ -34,11 +34,12 @@ fn pil_rows(name: &str) -> Vec<Row> {
     )
     .join(name);
     let bytes = std::fs::read(dir.join("rows.bin")).expect("rows.bin from the PIL run");
-    assert_eq!(bytes.len() % (28 * 8), 0, "whole rows");
+    const N: usize = erl_drive::sim::sim::COLUMNS.len();
+    assert_eq!(bytes.len() % (N * 8), 0, "whole rows");
     bytes
-        .chunks_exact(28 * 8)
+        .chunks_exact(N * 8)
         .map(|r| {
-            let mut v = [0.0f64; 28];
+            let mut v = [0.0f64; N];
             for (k, x) in v.iter_mut().enumerate() {
                 let b: [u8; 8] = r[8 * k..8 * k + 8].try_into().unwrap();
                 *x = f64::from_le_bytes(b);

@@ -6,7 +6,7 @@ use erl_core::Drive;
 use crate::board::HostBoard;
 
 /// The CSV columns of a drive run, in order (SI units).
-pub const COLUMNS: [&str; 28] = [
+pub const COLUMNS: [&str; 29] = [
     "t",
     "speed_ref",
     "speed",
@@ -35,6 +35,7 @@ pub const COLUMNS: [&str; 28] = [
     "s_q",
     "u_dc",
     "mode",
+    "r_r_est",
 ];
 
 /// One control period, as written to the CSV.
@@ -88,12 +89,14 @@ pub struct Row {
     pub u_dc: f64,
     /// The drive's mode code.
     pub mode: u8,
+    /// The controller's rotor-resistance estimate R̂_r (Ω).
+    pub r_r_est: f64,
 }
 
 impl Row {
     /// The row from its values in [`COLUMNS`] order (the inverse of
     /// [`Row::values`]; the mode is rounded back to its code).
-    pub fn from_values(v: &[f64; 28]) -> Self {
+    pub fn from_values(v: &[f64; 29]) -> Self {
         Self {
             t: v[0],
             speed_ref: v[1],
@@ -119,11 +122,12 @@ impl Row {
             s_q: v[25],
             u_dc: v[26],
             mode: v[27] as u8,
+            r_r_est: v[28],
         }
     }
 
     /// The values in [`COLUMNS`] order.
-    pub fn values(&self) -> [f64; 28] {
+    pub fn values(&self) -> [f64; 29] {
         [
             self.t,
             self.speed_ref,
@@ -153,6 +157,7 @@ impl Row {
             self.s_q,
             self.u_dc,
             self.mode as f64,
+            self.r_r_est,
         ]
     }
 }
@@ -195,5 +200,6 @@ pub fn record(t: f64, drive: &Drive, b: &HostBoard) -> Row {
         s_q: tel.s_dq.q as f64,
         u_dc: b.plant.u_dc(),
         mode: tel.mode,
+        r_r_est: tel.r_r_est as f64,
     }
 }

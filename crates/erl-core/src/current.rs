@@ -97,6 +97,18 @@ pub struct CurrentInput {
     pub omega_e: f32,
     /// Rotor-flux estimate ψ_rd (Wb).
     pub psi_rd: f32,
+    /// The rotor-resistance terms of an adapted R̂_r; `None` for the
+    /// controller's nominal ones.
+    pub rotor: Option<RotorTerms>,
+}
+
+/// The terms of (32)–(33) that carry R_r, for an estimate R̂_r.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RotorTerms {
+    /// R_eq = R_s + R̂_r L_m²/L_r² (Ω).
+    pub r_eq: f32,
+    /// R̂_r L_m/L_r² (Ω/H).
+    pub rr_lm_over_lr2: f32,
 }
 
 /// Output of one current-controller step.
@@ -143,10 +155,14 @@ impl Controller for CurrentSmc {
     fn output(&self, _: &(), x: &CurrentInput) -> CurrentOutput {
         let s_d = x.i_ref.d - x.i.d; // (26)
         let s_q = x.i_ref.q - x.i.q; // (27)
-        let v_d_eq = self.sigma_l_s * (x.i_ref_dot.d - x.omega_s * x.i.q) + self.r_eq * x.i.d
-            - self.rr_lm_over_lr2 * x.psi_rd; // (32)
+        let (r_eq, rr_lm_over_lr2) = match x.rotor {
+            Some(t) => (t.r_eq, t.rr_lm_over_lr2),
+            None => (self.r_eq, self.rr_lm_over_lr2),
+        };
+        let v_d_eq = self.sigma_l_s * (x.i_ref_dot.d - x.omega_s * x.i.q) + r_eq * x.i.d
+            - rr_lm_over_lr2 * x.psi_rd; // (32)
         let v_q_eq = self.sigma_l_s * (x.i_ref_dot.q + x.omega_s * x.i.d)
-            + self.r_eq * x.i.q
+            + r_eq * x.i.q
             + self.lm_over_lr * x.omega_e * x.psi_rd; // (33), back-EMF sign corrected
         CurrentOutput {
             v_ref: Dq::new(v_d_eq + self.d.term(s_d), v_q_eq + self.q.term(s_q)), // (30)–(31)
@@ -188,12 +204,28 @@ impl CurrentPredictor {
     /// (rad/s, electrical) and the flux `psi_rd` (Wb).
     #[inline(always)]
     pub fn predict(&self, i: Dq, v: Dq, omega_s: f32, omega_e: f32, psi_rd: f32) -> Dq {
-        let di_d =
-            v.d - self.r_eq * i.d + self.sigma_l_s * omega_s * i.q + self.rr_lm_over_lr2 * psi_rd;
-        let di_q = v.q
-            - self.r_eq * i.q
-            - self.sigma_l_s * omega_s * i.d
-            - self.lm_over_lr * omega_e * psi_rd;
+        self.predict_with(i, v, omega_s, omega_e, psi_rd, None)
+    }
+
+    /// [`predict`](Self::predict) with the rotor-resistance terms of an
+    /// adapted R̂_r (`None`: the nominal ones).
+    #[inline(always)]
+    pub fn predict_with(
+        &self,
+        i: Dq,
+        v: Dq,
+        omega_s: f32,
+        omega_e: f32,
+        psi_rd: f32,
+        rotor: Option<RotorTerms>,
+    ) -> Dq {
+        let (r_eq, rr_lm_over_lr2) = match rotor {
+            Some(t) => (t.r_eq, t.rr_lm_over_lr2),
+            None => (self.r_eq, self.rr_lm_over_lr2),
+        };
+        let di_d = v.d - r_eq * i.d + self.sigma_l_s * omega_s * i.q + rr_lm_over_lr2 * psi_rd;
+        let di_q =
+            v.q - r_eq * i.q - self.sigma_l_s * omega_s * i.d - self.lm_over_lr * omega_e * psi_rd;
         Dq::new(i.d + self.h * di_d, i.q + self.h * di_q)
     }
 }
@@ -280,6 +312,7 @@ mod tests {
                 omega_s,
                 omega_e,
                 psi_rd: psi,
+                rotor: None,
             },
         );
         let p = m.params;

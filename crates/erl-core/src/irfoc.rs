@@ -56,8 +56,9 @@ impl FluxModelSettings {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FluxModel {
     l_m: f32,
-    /// 1 − e^(−T_s/T_r).
+    /// 1 − e^(−T_s/T_r) at the nominal T_r.
     decay: f32,
+    /// L_m/T_r at the nominal T_r (H/s).
     lm_over_tr: f32,
     n_p: f32,
     psi_min: f32,
@@ -81,10 +82,18 @@ pub struct FluxState {
     /// 1/max(ψ_rd, ψ_min) (1/Wb), computed when ψ_rd changes so that the
     /// slip of the next step is a multiplication.
     pub inv_psi: f32,
+    /// 1 − e^(−T_s/T̂_r) of the rotor time constant in use: the nominal one
+    /// ([`FluxModel::state`]) or the adaptation's
+    /// ([`FluxModel::set_rotor_resistance`]).
+    pub decay: f32,
+    /// L_m/T̂_r (H/s) of the rotor time constant in use: the slip gain of (7).
+    pub lm_over_tr: f32,
 }
 
 impl FluxState {
-    /// A state with the flux estimate `psi_rd` (Wb) on the angle 0.
+    /// A state with the flux estimate `psi_rd` (Wb) on the angle 0, and no
+    /// rotor time constant (`decay` and `lm_over_tr` zero): set them with
+    /// [`FluxModel::seed`], or build the state with [`FluxModel::state`].
     pub fn with_flux(psi_rd: f32, psi_min: f32) -> Self {
         Self {
             psi_rd,
@@ -102,6 +111,29 @@ impl FluxModel {
         st.theta_s = math::wrap_pi(theta_e + st.theta_sl);
     }
 
+    /// A state with the flux estimate `psi_rd` (Wb) on the angle 0 and the
+    /// nominal rotor time constant.
+    pub fn state(&self, psi_rd: f32) -> FluxState {
+        let mut st = FluxState::with_flux(psi_rd, self.psi_min);
+        self.seed(&mut st);
+        st
+    }
+
+    /// Sets the state's rotor-time-constant coefficients to the nominal ones.
+    pub fn seed(&self, st: &mut FluxState) {
+        st.decay = self.decay;
+        st.lm_over_tr = self.lm_over_tr;
+    }
+
+    /// Sets the state's coefficients from an estimate of R_r: `decay` =
+    /// 1 − e^(−T_s R̂_r/L_r) and `lm_over_tr` = L_m R̂_r/L_r, as computed by
+    /// [`Mras::flux_coefficients`](crate::adapt::Mras::flux_coefficients).
+    #[inline(always)]
+    pub fn set_rotor_resistance(&self, st: &mut FluxState, coefficients: (f32, f32)) {
+        st.decay = coefficients.0;
+        st.lm_over_tr = coefficients.1;
+    }
+
     /// The smallest flux used in the slip division (Wb).
     pub fn psi_min(&self) -> f32 {
         self.psi_min
@@ -111,7 +143,7 @@ impl FluxModel {
     /// `omega_s` from i_sq (A) and the mechanical speed Ω (rad/s).
     #[inline(always)]
     pub fn update_speed(&self, st: &mut FluxState, i_sq: f32, omega_m: f32) {
-        st.omega_sl = self.lm_over_tr * i_sq * st.inv_psi; // (5), (7)
+        st.omega_sl = st.lm_over_tr * i_sq * st.inv_psi; // (5), (7)
         st.omega_s = self.n_p * omega_m + st.omega_sl; // (7)
     }
 
@@ -120,7 +152,7 @@ impl FluxModel {
     /// [`update_speed`](Self::update_speed).
     #[inline(always)]
     pub fn advance(&self, st: &mut FluxState, i_sd: f32) {
-        st.psi_rd += self.decay * (self.l_m * i_sd - st.psi_rd);
+        st.psi_rd += st.decay * (self.l_m * i_sd - st.psi_rd);
         st.inv_psi = 1.0 / math::max(st.psi_rd, self.psi_min);
         st.theta_sl = math::wrap_pi(st.theta_sl + st.omega_sl * self.t_s); // (8)
     }
@@ -136,7 +168,7 @@ mod tests {
         let m = MotorParams::PAPER.try_build().unwrap();
         let t_s = 2e-4;
         let fm = FluxModelSettings::default().try_build(&m, t_s).unwrap();
-        let mut st = FluxState::with_flux(0.0, 0.05);
+        let mut st = fm.state(0.0);
         let n = (m.t_r / t_s) as usize; // one time constant
         for _ in 0..n {
             fm.update_speed(&mut st, 0.0, 0.0);
@@ -156,7 +188,7 @@ mod tests {
         let m = MotorParams::PAPER.try_build().unwrap();
         let t_s = 1e-4;
         let fm = FluxModelSettings::default().try_build(&m, t_s).unwrap();
-        let mut st = FluxState::with_flux(0.99, 0.05);
+        let mut st = fm.state(0.99);
         let mut turned = 0.0f64;
         let mut theta_m = 0.0f64;
         for _ in 0..10_000 {

@@ -20,7 +20,8 @@
 //! - [`speed`], [`position`], [`current`]: the sliding-mode controllers
 //!   (17)–(25), (37)–(42), (26)–(35); [`control`]: the step shape they and
 //!   the PIs share (`output`, then `update` with the realized output).
-//! - [`irfoc`]: the rotor-flux current model, slip (5)/(7) and angle (8).
+//! - [`irfoc`]: the rotor-flux current model, slip (5)/(7) and angle (8);
+//!   [`adapt`]: the online rotor-resistance estimate that feeds them.
 //! - [`observer`]: speed and load torque from the encoder, for f₁ = T_L/J.
 //! - [`pi`]: the PI cascade the sliding-mode controllers are compared with.
 //! - [`svm`]: space-vector modulation with angle-keeping overmodulation.
@@ -60,6 +61,7 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod adapt;
 pub mod control;
 pub mod current;
 pub mod drive;

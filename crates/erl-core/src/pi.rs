@@ -320,6 +320,7 @@ mod tests {
             omega_s: 210.0,
             omega_e: 200.0,
             psi_rd: 0.98,
+            rotor: None,
         };
         let mut st = CurrentPiState::default();
         let out = pi.output(&st, &x);

@@ -165,6 +165,7 @@ proptest! {
             omega_s: omega_e + omega_sl,
             omega_e,
             psi_rd: psi,
+            rotor: None,
         };
         let out = c.output(&(), &x);
         let (s_d, s_q) = (out.s.d, out.s.q);

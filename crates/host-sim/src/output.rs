@@ -22,7 +22,7 @@ pub fn write_csv(path: &Path, rows: &[Row]) -> Result<(), String> {
             if k > 0 {
                 line.push(',');
             }
-            if k == COLUMNS.len() - 1 {
+            if COLUMNS[k] == "mode" {
                 line.push_str(&format!("{}", *x as u8));
             } else {
                 line.push_str(&format!("{x:.7e}"));

@@ -4,7 +4,7 @@
 //!
 //! Over semihosting, in QEMU's working directory, it reads `case.bin` (a
 //! postcard [`closed_loop::Case`]) and writes
-//! - `rows.bin`: one row per period, the 28 values of [`closed_loop::COLUMNS`] as
+//! - `rows.bin`: one row per period, the 29 values of [`closed_loop::COLUMNS`] as
 //!   little-endian `f64`;
 //! - `cost.bin`: one record per period, the instructions of that period's
 //!   `Drive::step` and the drive's mode after it, as two little-endian `u32`.

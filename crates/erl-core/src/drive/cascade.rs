@@ -8,6 +8,7 @@ use super::io::PwmCommand;
 use super::protection::Sensed;
 use super::settings::{CurrentSensing, LoadCompensation};
 use super::state::{DriveState, Mode};
+use crate::adapt::{Mras, MrasInput};
 use crate::control::Controller;
 use crate::current::{CurrentInput, CurrentOutput, CurrentRealized};
 use crate::fault::{FaultKind, Phase, Trip};
@@ -301,7 +302,14 @@ fn current_input(cfg: &DriveConfig, st: &mut DriveState, f: &Feedback) -> Curren
     let omega_e = cfg.motor.n_p * f.omega;
     let psi_rd = st.flux.psi_rd;
     let i = match &cfg.predictor {
-        Some(p) => p.predict(f.i_dq, st.v_applied, omega_s, omega_e, psi_rd),
+        Some(p) => p.predict_with(
+            f.i_dq,
+            st.v_applied,
+            omega_s,
+            omega_e,
+            psi_rd,
+            st.rotor_terms,
+        ),
         None => f.i_dq,
     };
     if let Some(alpha) = cfg.ref_dot_alpha {
@@ -320,6 +328,7 @@ fn current_input(cfg: &DriveConfig, st: &mut DriveState, f: &Feedback) -> Curren
         omega_s,
         omega_e,
         psi_rd,
+        rotor: st.rotor_terms,
     }
 }
 
@@ -358,6 +367,9 @@ pub(super) fn advance(
     out: &CurrentOutput,
     duties: [f32; 3],
 ) -> Result<PwmCommand, Trip> {
+    if let Some(m) = &cfg.adapt {
+        adapt_rotor(cfg, m, st, f);
+    }
     cfg.flux.advance(&mut st.flux, f.i_dq.d);
     if st.mode == Mode::Magnetizing
         && st.flux.psi_rd >= cfg.psi_ready
@@ -375,6 +387,25 @@ pub(super) fn advance(
     rec.duties = d;
     rec.s_dq = out.s;
     Ok(PwmCommand::On(d))
+}
+
+/// The rotor-resistance adaptation's period (crate::adapt): the MRAS on
+/// this sample's current and the realized voltages, and, when the estimate
+/// moved, the flux model's coefficients for the next steps.
+#[inline(always)]
+fn adapt_rotor(cfg: &DriveConfig, m: &Mras, st: &mut DriveState, f: &Feedback) {
+    let x = MrasInput {
+        i: f.i_dq,
+        v_new: st.v_applied,
+        omega_s: st.flux.omega_s,
+        psi_rd: st.flux.psi_rd,
+        enabled: matches!(st.mode, Mode::Speed | Mode::Position) && !st.v_saturated,
+    };
+    if m.step(&mut st.adapt, &x) {
+        cfg.flux
+            .set_rotor_resistance(&mut st.flux, m.flux_coefficients(st.adapt.r_r));
+        st.rotor_terms = Some(m.rotor_terms(st.adapt.r_r));
+    }
 }
 
 /// Limits `v` to the circle of radius `v_max` (V) with d-axis priority: v_d

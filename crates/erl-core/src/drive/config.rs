@@ -2,6 +2,7 @@
 //! precomputed, so the step never validates or divides by a setting.
 
 use super::settings::{CurrentSensing, DriveSettings, LoadCompensation, SpeedSource};
+use crate::adapt::Mras;
 use crate::current::{CurrentPredictor, CurrentSmc};
 use crate::fault::FaultLimits;
 use crate::irfoc::FluxModel;
@@ -54,6 +55,8 @@ pub struct DriveConfig {
     pub(super) inv_t_s: f32,
     pub(super) observer: Observer,
     pub(super) flux: FluxModel,
+    /// The rotor-resistance adaptation, if it is on.
+    pub(super) adapt: Option<Mras>,
     pub(super) svm: Svm,
     /// Radius of the d-priority circle per volt of bus, if that limit is on.
     pub(super) v_limit_per_u_dc: Option<f32>,
@@ -146,6 +149,11 @@ impl DriveConfig {
             CurrentCtl::Smc { position, .. } => Some(position),
             CurrentCtl::Pi(_) => None,
         }
+    }
+
+    /// The rotor-resistance adaptation, if it is on.
+    pub fn rotor_adaptation(&self) -> Option<&Mras> {
+        self.adapt.as_ref()
     }
 
     /// The modulator.

@@ -104,4 +104,7 @@ pub struct Telemetry {
     pub s_position: f32,
     /// S_d, S_q (A).
     pub s_dq: Dq,
+    /// Rotor-resistance estimate R̂_r (Ω): the nominal R_r when the
+    /// adaptation is off.
+    pub r_r_est: f32,
 }

@@ -144,7 +144,8 @@ pub const CLEAR_QUIET_PERIODS: u32 = 10;
 impl Drive {
     /// A drive in the idle mode, inverter off, offsets not yet calibrated.
     pub fn new(cfg: DriveConfig) -> Self {
-        let st = DriveState::new(cfg.flux.psi_min());
+        let mut st = DriveState::new(cfg.flux.psi_min());
+        st.reset_rotor_estimate(&cfg);
         Self { cfg, st }
     }
 
@@ -156,7 +157,8 @@ impl Drive {
     /// faulted, with the field named; when it is accepted, the encoder and
     /// the estimators start over (the next count is a new reference, the
     /// observer and the flux model restart from rest), and a change of the
-    /// sensing needs a new offset calibration.
+    /// sensing needs a new offset calibration. The rotor-resistance
+    /// estimate is kept unless the nominal rotor or the adaptation changes.
     pub fn reconfigure(&mut self, cfg: DriveConfig) -> Result<(), ReconfigureError> {
         if let Some(field) = self.cfg.structural_difference(&cfg) {
             if !matches!(self.st.mode, Mode::Idle | Mode::Fault) {
@@ -167,7 +169,17 @@ impl Drive {
                 self.st.calibrated = false;
             }
         }
+        let (a, b) = (&self.cfg.settings, &cfg.settings);
+        let rotor_changed = a.motor.r_r != b.motor.r_r
+            || a.motor.l_r != b.motor.l_r
+            || a.motor.l_m != b.motor.l_m
+            || a.rotor_adaptation != b.rotor_adaptation;
         self.cfg = cfg;
+        if rotor_changed {
+            self.st.reset_rotor_estimate(&self.cfg);
+        } else {
+            self.st.apply_rotor_estimate(&self.cfg);
+        }
         if self.st.outer_tick >= cfg.outer_decimation {
             self.st.outer_tick = 0;
         }
@@ -222,6 +234,7 @@ impl Drive {
             s_speed: st.speed_smc.s,
             s_position: r.s_position,
             s_dq: r.s_dq,
+            r_r_est: st.adapt.r_r,
         }
     }
 
@@ -363,6 +376,7 @@ impl Drive {
             theta_sl: math::wrap_pi(-theta_e),
             ..FluxState::with_flux(self.cfg.motor.params.psi_r_ref, self.cfg.flux.psi_min())
         };
+        st.apply_rotor_estimate(&self.cfg);
         st.i_ref = Dq::new(self.cfg.motor.i_sd_ref, 0.0);
         st.i_ref_prev = st.i_ref;
         st.target = Some(mode);

@@ -2,6 +2,7 @@
 //! into a [`DriveConfig`].
 
 use super::config::{CurrentCtl, DriveConfig, SpeedCtl};
+use crate::adapt::{MrasSettings, RotorAdaptation};
 use crate::current::{CurrentPredictor, CurrentSmcSettings};
 use crate::error::{ParamError, Within, positive, require};
 use crate::fault::FaultLimits;
@@ -24,6 +25,16 @@ pub enum ComputationDelay {
     /// The voltage is applied one period later (a real digital drive); the
     /// current is predicted over the delay and the angle advanced by 1.5 T_s.
     OnePeriod,
+}
+
+impl ComputationDelay {
+    /// Whole periods between the sample and the voltage it produces.
+    pub const fn periods(self) -> u8 {
+        match self {
+            Self::None => 0,
+            Self::OnePeriod => 1,
+        }
+    }
 }
 
 /// Where f₁ = T_L/J in (25) and (41) comes from.
@@ -182,6 +193,9 @@ pub struct DriveSettings {
     pub speed_source: SpeedSource,
     /// Rotor-flux model.
     pub flux: FluxModelSettings,
+    /// Online rotor-resistance adaptation of the slip (7) and the flux
+    /// model (5).
+    pub rotor_adaptation: RotorAdaptation,
     /// Modulator.
     pub svm: SvmSettings,
     /// Voltage limit before the modulator.
@@ -219,6 +233,9 @@ impl DriveSettings {
             load: LoadCompensation::Observer,
             speed_source: SpeedSource::Observer,
             flux: FluxModelSettings { psi_min: 0.05 },
+            // The paper's drive keeps the nominal R_r: its Fig. 5 and 6 are
+            // the detuned drive (docs/adaptation.md).
+            rotor_adaptation: RotorAdaptation::Off,
             svm: SvmSettings {
                 duty_min: 0.0,
                 duty_max: 1.0,
@@ -242,7 +259,8 @@ impl DriveSettings {
     /// mode); the current loops' α = 0.05 1/A², which moves the ERL's
     /// transition from k/δ₀ to k to |S| = 2–6 A, beyond the 3.2 A that one
     /// full-voltage period moves the current; k_id = 150 V (the paper's
-    /// 30 V is below the d-axis disturbance of a detuned flux).
+    /// 30 V is below the d-axis disturbance of a detuned flux); the rotor
+    /// resistance adapted online ([`MrasSettings::DEFAULT`]).
     pub const fn digital(t_s: f32) -> Self {
         const fn current(k: f32, epsilon: f32) -> ReachingLawSettings {
             ReachingLawSettings::erl(k, 0.01, 0.05, 2).with_boundary_layer(epsilon)
@@ -266,6 +284,7 @@ impl DriveSettings {
                 reaching_d: current(150.0, 3.0),
                 reaching_q: current(150.0, 3.0),
             },
+            rotor_adaptation: RotorAdaptation::Mras(MrasSettings::DEFAULT),
             ..paper
         }
     }
@@ -335,6 +354,14 @@ impl DriveSettings {
         }
         let observer = self.observer.try_build(&motor, t_s).within("observer")?;
         let flux = self.flux.try_build(&motor, t_s).within("flux")?;
+        let adapt = match self.rotor_adaptation {
+            RotorAdaptation::Off => None,
+            RotorAdaptation::Mras(m) => Some(
+                m.try_build(&motor, t_s, self.delay.periods())
+                    .within("mras")
+                    .within("rotor_adaptation")?,
+            ),
+        };
         let svm = self.svm.try_build().within("svm")?;
         let v_limit_per_u_dc = match self.voltage_limit {
             VoltageLimit::Hexagon => None,
@@ -398,6 +425,7 @@ impl DriveSettings {
             inv_t_s: 1.0 / t_s,
             observer,
             flux,
+            adapt,
             svm,
             v_limit_per_u_dc,
             predictor: match self.delay {

@@ -1,8 +1,11 @@
 //! The drive's state, the mode entries and the latch.
 
+use super::config::DriveConfig;
 use super::io::{PositionReference, SpeedReference};
 use super::phase_open::PhaseOpenState;
 use super::settings::ControlMode;
+use crate::adapt::MrasState;
+use crate::current::RotorTerms;
 use crate::fault::Fault;
 use crate::irfoc::FluxState;
 use crate::observer::ObserverState;
@@ -80,6 +83,11 @@ pub struct DriveState {
     pub(super) cal_sum: [f32; 3],
     pub(super) cal_n: u32,
     pub(super) flux: FluxState,
+    /// The rotor-resistance estimate (kept across stops: the rotor keeps
+    /// its temperature).
+    pub(super) adapt: MrasState,
+    /// The current loops' R_r terms for the estimate (`None`: nominal).
+    pub(super) rotor_terms: Option<RotorTerms>,
     pub(super) obs: ObserverState,
     pub(super) speed_smc: SpeedSmcState,
     pub(super) speed_pi: SpeedPiState,
@@ -126,6 +134,8 @@ impl DriveState {
             cal_sum: [0.0; 3],
             cal_n: 0,
             flux: FluxState::with_flux(0.0, psi_min),
+            adapt: MrasState::default(),
+            rotor_terms: None,
             obs: ObserverState::default(),
             speed_smc: SpeedSmcState::default(),
             speed_pi: SpeedPiState::default(),
@@ -204,6 +214,35 @@ impl DriveState {
         self.flux = FluxState::with_flux(0.0, psi_min);
         self.phase_open = PhaseOpenState::default();
         self.duties_before = [0.0; 3];
+    }
+
+    /// Sets the flux model's rotor-time-constant coefficients from the
+    /// estimate, or the nominal ones when the adaptation is off.
+    pub(super) fn apply_rotor_estimate(&mut self, cfg: &DriveConfig) {
+        match &cfg.adapt {
+            Some(m) => {
+                cfg.flux
+                    .set_rotor_resistance(&mut self.flux, m.flux_coefficients(self.adapt.r_r));
+                self.rotor_terms = Some(m.rotor_terms(self.adapt.r_r));
+            }
+            None => {
+                cfg.flux.seed(&mut self.flux);
+                self.rotor_terms = None;
+            }
+        }
+    }
+
+    /// The estimate back at the configuration's nominal R_r.
+    pub(super) fn reset_rotor_estimate(&mut self, cfg: &DriveConfig) {
+        self.adapt = match &cfg.adapt {
+            Some(m) => m.initial(),
+            None => MrasState {
+                r_r: cfg.motor.params.r_r,
+                r_int: cfg.motor.params.r_r,
+                ..MrasState::default()
+            },
+        };
+        self.apply_rotor_estimate(cfg);
     }
 
     /// Latches `fault` (the first one wins) and marks its cause present.

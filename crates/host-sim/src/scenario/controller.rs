@@ -8,9 +8,13 @@
 //!   `switching`, `epsilon`), which keeps every field whichever law and
 //!   switching it selects, so a file is valid or not as a whole and the
 //!   comparison can switch a law without losing its other values;
-//! - the flat `reference_derivative = { enabled, tau }` and
-//!   `voltage_limit = { kind, fraction }` forms of erl-core's enums.
+//! - the flat `reference_derivative = { enabled, tau }`,
+//!   `voltage_limit = { kind, fraction }` and `rotor_adaptation = { kind,
+//!   k_i, … }` forms of erl-core's enums. The rotor adaptation is the one
+//!   default that is not the paper's: a file gets the shipped drive's MRAS
+//!   unless it says `kind = "off"`.
 
+use erl_core::adapt::{MrasSettings, RotorAdaptation};
 use erl_core::current::CurrentSmcSettings;
 use erl_core::irfoc::FluxModelSettings;
 use erl_core::observer::ObserverSettings;
@@ -60,6 +64,8 @@ pub struct ControllerSection {
     pub svm: SvmSettings,
     /// Voltage limit before the modulator.
     pub voltage_limit: VoltageLimitSection,
+    /// Online rotor-resistance adaptation.
+    pub rotor_adaptation: RotorAdaptationSection,
     /// Encoder counts per revolution the controller assumes (refused in the
     /// ideal setting, which fixes it).
     pub encoder_counts_per_rev: Option<u32>,
@@ -94,6 +100,7 @@ impl Default for ControllerSection {
             flux: d.flux,
             svm: d.svm,
             voltage_limit: VoltageLimitSection::default(),
+            rotor_adaptation: RotorAdaptationSection::default(),
             encoder_counts_per_rev: None,
             limits: d.limits,
             calibration_samples: d.calibration_samples,
@@ -127,6 +134,7 @@ impl ControllerSection {
         d.flux = self.flux;
         d.svm = self.svm;
         d.voltage_limit = self.voltage_limit.settings();
+        d.rotor_adaptation = self.rotor_adaptation.settings();
         if let Some(cpr) = self.encoder_counts_per_rev {
             d.encoder_counts_per_rev = cpr;
         }
@@ -485,6 +493,81 @@ impl VoltageLimitSection {
                 fraction: self.fraction,
             },
             VoltageLimitKind::Hexagon => VoltageLimit::Hexagon,
+        }
+    }
+}
+
+/// `rotor_adaptation = { kind = "mras" | "off", k_i, k_p, tau, omega_s_min,
+/// i_sq_min, settle, r_min, r_max, rate_max }`: erl-core's
+/// [`MrasSettings`] with the kind beside them (kept when off).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RotorAdaptationSection {
+    /// `mras` (the default) or `off`.
+    pub kind: RotorAdaptationKind,
+    /// Integral gain (1/s).
+    pub k_i: f32,
+    /// Proportional gain.
+    pub k_p: f32,
+    /// Filter time constant (s).
+    pub tau: f32,
+    /// Smallest |ω_s| (rad/s, electrical).
+    pub omega_s_min: f32,
+    /// Smallest |i_sq| (A).
+    pub i_sq_min: f32,
+    /// Hold time of the conditions (s).
+    pub settle: f32,
+    /// Lower bound, fraction of the nominal R_r.
+    pub r_min: f32,
+    /// Upper bound, fraction of the nominal R_r.
+    pub r_max: f32,
+    /// Largest rate, nominal R_r per second.
+    pub rate_max: f32,
+}
+
+/// Rotor adaptation.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum RotorAdaptationKind {
+    /// The reactive-power MRAS.
+    Mras,
+    /// The nominal R_r.
+    Off,
+}
+
+impl Default for RotorAdaptationSection {
+    fn default() -> Self {
+        let m = MrasSettings::DEFAULT;
+        Self {
+            kind: RotorAdaptationKind::Mras,
+            k_i: m.k_i,
+            k_p: m.k_p,
+            tau: m.tau,
+            omega_s_min: m.omega_s_min,
+            i_sq_min: m.i_sq_min,
+            settle: m.settle,
+            r_min: m.r_min,
+            r_max: m.r_max,
+            rate_max: m.rate_max,
+        }
+    }
+}
+
+impl RotorAdaptationSection {
+    fn settings(&self) -> RotorAdaptation {
+        match self.kind {
+            RotorAdaptationKind::Mras => RotorAdaptation::Mras(MrasSettings {
+                k_i: self.k_i,
+                k_p: self.k_p,
+                tau: self.tau,
+                omega_s_min: self.omega_s_min,
+                i_sq_min: self.i_sq_min,
+                settle: self.settle,
+                r_min: self.r_min,
+                r_max: self.r_max,
+                rate_max: self.rate_max,
+            }),
+            RotorAdaptationKind::Off => RotorAdaptation::Off,
         }
     }
 }

@@ -1,0 +1,479 @@
+//! Online rotor-resistance adaptation: a reactive-power model-reference
+//! adaptive system (MRAS) that does not depend on R_s.
+//!
+//! # The two models
+//! In the controller's frame (speed ω_s, flux on d), (1) gives
+//! v_s = R_s i_s + σL_s(di_s/dt + jω_s i_s) + (L_m/L_r)(dψ_r/dt + jω_s ψ_r).
+//! The reactive power Q = v_sq i_sd − v_sd i_sq = Im(ī_s v_s) removes R_s:
+//!
+//! - reference model, from the *realized* voltage and the measured current
+//!   of the same period: Q = v_sq i_sd − v_sd i_sq;
+//! - adjustable model, from the flux model (5) with ψ̂_rq = 0 (4):
+//!   Q̂ = σL_s(i_sd di_sq/dt − i_sq di_sd/dt) + ω_s(σL_s|i_s|² +
+//!   (L_m/L_r)ψ̂_rd i_sd) − (L_m/L_r) i_sq dψ̂_rd/dt,
+//!   dψ̂_rd/dt = (R̂_r/L_r)(L_m i_sd − ψ̂_rd).
+//!
+//! Both are low-passed by the same first-order filter. This is the reactive
+//! power MRAS of Garces (IEEE Trans. Ind. Appl. IA-16(2), 1980) in the
+//! rotor-flux frame, as in Vas, *Sensorless Vector and Direct Torque Control*
+//! (1998), §4.5.3.4: the stator resistance and the stator voltage's
+//! resistive part (dead-time error included, which is in phase with the
+//! current) drop out of the cross product.
+//!
+//! # The sign
+//! The drive imposes the current and the frame speed ω_s = n_pΩ + ω̂_sl with
+//! ω̂_sl = i_sq/(T̂_r i_sd). In steady state the plant's flux settles where
+//! its own slip relation holds, i_q/i_d = ω̂_sl T_r along its real flux, so
+//! with ρ = i_sq/i_sd and k = R_r/R̂_r = T̂_r/T_r the current along the real
+//! flux is i_d² = |i_s|²/(1 + ρ²/k²), and
+//! Q − Q̂ = ω_s (L_m²/L_r) i_sd² ((1 + ρ²)/(1 + ρ²/k²) − 1).
+//! The bracket has the sign of k − 1 whatever the sign of i_sq (motoring or
+//! generating), and the factor ω_s carries the direction of the field. The
+//! error is therefore normalised by Q̂ (sign ω_s, guarded away from zero):
+//! e = (Q − Q̂)/Q̂ > 0 means R_r > R̂_r, in all four quadrants. Its
+//! sensitivity at k = 1 is ∂e/∂ln k = 2ρ²/(1 + ρ²) · (L_m²/L_r)i_sd² /
+//! (σL_s|i_s|² + (L_m²/L_r)i_sd²): zero at no load (ρ = 0), 0.43 at the
+//! paper's 10 N·m, 0.87 at 7 A.
+//!
+//! # The update
+//! The real flux answers a change of R̂_r with the rotor's time constant, so
+//! the error reaches the estimate through a lag T_r. A relative PI law puts
+//! its zero on that lag (k_p = k_i·T_r at the nominal T_r):
+//! R_i ← R_i(1 + k_i T_s e), R̂_r → R_i(1 + k_p e), the output rate-limited
+//! and bounded to [r_min, r_max]·R_r,nominal.
+//!
+//! # When it runs
+//! Only in speed or position control, with the voltage unsaturated, and with
+//! |ω_s| ≥ ω_s,min and |i_sq| ≥ i_sq,min (see [`MrasSettings`]) held for
+//! `settle` seconds (the filters then hold data of a valid stretch only).
+//! Otherwise the estimate is frozen: at no load the sensitivity is zero and
+//! the error is noise; at standstill Q is the product of small voltages and
+//! is dominated by the inverter's voltage error.
+
+use crate::current::RotorTerms;
+use crate::error::{ParamError, positive, require};
+use crate::math;
+use crate::motor::MotorModel;
+use crate::transforms::Dq;
+
+/// Rotor-resistance adaptation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum RotorAdaptation {
+    /// R̂_r stays the nominal `motor.r_r`.
+    Off,
+    /// The reactive-power MRAS.
+    Mras(MrasSettings),
+}
+
+/// The MRAS's gains, filter and freeze thresholds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct MrasSettings {
+    /// Integral gain k_i (1/s): relative change of R̂_r per second per unit
+    /// of the normalised error e.
+    pub k_i: f32,
+    /// Proportional gain k_p (s·k_i, dimensionless); the default puts the
+    /// PI's zero on the nominal T_r.
+    pub k_p: f32,
+    /// Time constant of the low-pass on both Q and Q̂ (s).
+    pub tau: f32,
+    /// Smallest |ω_s| at which it runs (rad/s, electrical).
+    pub omega_s_min: f32,
+    /// Smallest |i_sq| at which it runs (A).
+    pub i_sq_min: f32,
+    /// How long the conditions must hold before it runs (s).
+    pub settle: f32,
+    /// Lower bound of R̂_r as a fraction of the nominal R_r.
+    pub r_min: f32,
+    /// Upper bound of R̂_r as a fraction of the nominal R_r.
+    pub r_max: f32,
+    /// Largest rate of R̂_r, as a fraction of the nominal R_r per second.
+    pub rate_max: f32,
+}
+
+impl MrasSettings {
+    /// The shipped tuning for the paper's motor (docs/adaptation.md):
+    /// k_i = 40 1/s, k_p = k_i·T_r = 3.7, τ = 5 ms. It runs from |i_sq| ≥
+    /// 1.5 A (ρ = 0.24: the error's sensitivity is 0.09, below that the
+    /// error is noise) and |ω_s| ≥ 5 rad/s: at a standstill under load the
+    /// frame still turns at the slip (6.3 rad/s at 10 N·m, nominal R_r) and
+    /// the reactive power is still a cross product free of R_s and of the
+    /// in-phase voltage errors, so a held position under load adapts; a
+    /// standstill without load (ω_s = 0, i_sq = 0) is frozen by both. It
+    /// waits 20 ms (4τ) after the conditions are met; R̂_r stays in
+    /// [0.5, 2.5]·R_r and moves at most 5 R_r/s.
+    pub const DEFAULT: Self = Self {
+        k_i: 40.0,
+        k_p: 3.7,
+        tau: 5.0e-3,
+        omega_s_min: 5.0,
+        i_sq_min: 1.5,
+        settle: 0.02,
+        r_min: 0.5,
+        r_max: 2.5,
+        rate_max: 5.0,
+    };
+
+    /// Validates and builds the MRAS for `motor` at the sample period `t_s`
+    /// (s) with `delay_periods` (0 or 1) of computation delay.
+    pub fn try_build(
+        &self,
+        motor: &MotorModel,
+        t_s: f32,
+        delay_periods: u8,
+    ) -> Result<Mras, ParamError> {
+        let k_i = positive("k_i", self.k_i)?;
+        let k_p = require("k_p", self.k_p, self.k_p >= 0.0, "finite and >= 0")?;
+        let tau = require("tau", self.tau, self.tau >= t_s, "finite and >= t_s")?;
+        let omega_s_min = positive("omega_s_min", self.omega_s_min)?;
+        let i_sq_min = positive("i_sq_min", self.i_sq_min)?;
+        let settle = require(
+            "settle",
+            self.settle,
+            self.settle >= 0.0 && self.settle <= 10.0,
+            "in [0, 10] s",
+        )?;
+        let r_min = require(
+            "r_min",
+            self.r_min,
+            self.r_min > 0.0 && self.r_min <= 1.0,
+            "in (0, 1]",
+        )?;
+        let r_max = require(
+            "r_max",
+            self.r_max,
+            self.r_max >= 1.0 && self.r_max <= 10.0,
+            "in [1, 10]",
+        )?;
+        let rate_max = positive("rate_max", self.rate_max)?;
+        let p = &motor.params;
+        let ts_over_lr = t_s / p.l_r;
+        // The flux model's decay 1 − e^(−x), x = T_s R̂_r/L_r, is the series
+        // x − x²/2 + x³/6; its relative error is below x³/24: keep x ≤ 0.05.
+        require(
+            "r_max",
+            self.r_max,
+            r_max * p.r_r * ts_over_lr <= 0.05,
+            "such that t_s * r_max * r_r / l_r <= 0.05 (the flux model's series)",
+        )?;
+        // k_i·T_s·|e| per step must stay small for the relative update.
+        require("k_i", k_i, k_i * t_s <= 0.05, "such that k_i * t_s <= 0.05")?;
+        let lm2_over_lr = p.l_m * p.l_m / p.l_r;
+        Ok(Mras {
+            alpha: t_s / (tau + t_s),
+            k_i_ts: k_i * t_s,
+            k_p,
+            omega_s_min,
+            i_sq_min,
+            settle_steps: (settle / t_s) as u32,
+            r_lo: r_min * p.r_r,
+            r_hi: r_max * p.r_r,
+            step_max: rate_max * p.r_r * t_s,
+            r_nominal: p.r_r,
+            sigma_l_s: motor.sigma_l_s,
+            lm_over_lr: motor.lm_over_lr,
+            l_m: p.l_m,
+            inv_l_r: 1.0 / p.l_r,
+            inv_t_s: 1.0 / t_s,
+            ts_over_lr,
+            // Q̂ at ω_s,min with the rated flux only: |Q̂| below half of it
+            // is not used as a divisor.
+            r_s: p.r_s,
+            lm2_over_lr2: p.l_m * p.l_m / (p.l_r * p.l_r),
+            lm_over_lr2: p.l_m / (p.l_r * p.l_r),
+            q_floor: 0.5 * omega_s_min * lm2_over_lr * motor.i_sd_ref * motor.i_sd_ref,
+            delay_periods,
+        })
+    }
+}
+
+impl Default for MrasSettings {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// A validated MRAS.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mras {
+    alpha: f32,
+    k_i_ts: f32,
+    k_p: f32,
+    omega_s_min: f32,
+    i_sq_min: f32,
+    settle_steps: u32,
+    r_lo: f32,
+    r_hi: f32,
+    step_max: f32,
+    r_nominal: f32,
+    sigma_l_s: f32,
+    lm_over_lr: f32,
+    l_m: f32,
+    inv_l_r: f32,
+    inv_t_s: f32,
+    ts_over_lr: f32,
+    r_s: f32,
+    lm2_over_lr2: f32,
+    lm_over_lr2: f32,
+    q_floor: f32,
+    delay_periods: u8,
+}
+
+/// The MRAS's state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MrasState {
+    /// The estimate R̂_r (Ω).
+    pub r_r: f32,
+    /// The integral part R_i (Ω).
+    pub r_int: f32,
+    /// Filtered reference-model reactive power Q (V·A).
+    pub q: f32,
+    /// Filtered adjustable-model reactive power Q̂ (V·A).
+    pub q_hat: f32,
+    /// Steps in a row with the run conditions met.
+    pub valid_steps: u32,
+    /// The current sample of the last step (A).
+    pub i_prev: Dq,
+    /// The realized voltages computed one and two steps ago (V).
+    pub v_prev: [Dq; 2],
+}
+
+/// What one period gives the MRAS.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MrasInput {
+    /// The current sampled this period (A, controller frame).
+    pub i: Dq,
+    /// The realized voltage this step computed (V, controller frame).
+    pub v_new: Dq,
+    /// Frame speed ω_s (rad/s, electrical).
+    pub omega_s: f32,
+    /// Flux estimate ψ̂_rd (Wb).
+    pub psi_rd: f32,
+    /// The run conditions other than ω_s and i_sq hold (closed-loop mode,
+    /// voltage not saturated).
+    pub enabled: bool,
+}
+
+#[inline(always)]
+fn clamp(x: f32, lo: f32, hi: f32) -> f32 {
+    math::min(math::max(x, lo), hi)
+}
+
+/// The flux model's decay 1 − e^(−x) for small x: x − x²/2 + x³/6.
+#[inline(always)]
+pub fn decay_series(x: f32) -> f32 {
+    x * (1.0 - x * (0.5 - x * (1.0 / 6.0)))
+}
+
+impl Mras {
+    /// The state at the nominal R_r.
+    pub fn initial(&self) -> MrasState {
+        MrasState {
+            r_r: self.r_nominal,
+            r_int: self.r_nominal,
+            ..MrasState::default()
+        }
+    }
+
+    /// The flux-model coefficients (1 − e^(−T_s R̂_r/L_r), L_m R̂_r/L_r) for
+    /// the estimate `r_r` (Ω).
+    #[inline(always)]
+    pub fn flux_coefficients(&self, r_r: f32) -> (f32, f32) {
+        (decay_series(r_r * self.ts_over_lr), r_r * self.lm_over_lr)
+    }
+
+    /// The current controllers' R_r terms of (32)–(33) for the estimate
+    /// `r_r` (Ω).
+    #[inline(always)]
+    pub fn rotor_terms(&self, r_r: f32) -> RotorTerms {
+        RotorTerms {
+            r_eq: self.r_s + r_r * self.lm2_over_lr2,
+            rr_lm_over_lr2: r_r * self.lm_over_lr2,
+        }
+    }
+
+    /// One period: filters both models and, when the conditions hold,
+    /// updates the estimate. Returns true when the estimate changed.
+    #[inline(always)]
+    pub fn step(&self, st: &mut MrasState, x: &MrasInput) -> bool {
+        // The voltage that acted over the period ending at this sample, and
+        // the mean current over it.
+        let v = if self.delay_periods == 0 {
+            st.v_prev[0]
+        } else {
+            st.v_prev[1]
+        };
+        let ip = st.i_prev;
+        let i = x.i;
+        let i_m = Dq::new(0.5 * (ip.d + i.d), 0.5 * (ip.q + i.q));
+        st.v_prev = [x.v_new, st.v_prev[0]];
+        st.i_prev = i;
+        let q = v.q * i_m.d - v.d * i_m.q;
+        let psi_dot = st.r_r * self.inv_l_r * (self.l_m * i_m.d - x.psi_rd);
+        let i2 = i_m.d * i_m.d + i_m.q * i_m.q;
+        let q_hat = self.sigma_l_s * (ip.d * i.q - ip.q * i.d) * self.inv_t_s
+            + x.omega_s * (self.sigma_l_s * i2 + self.lm_over_lr * x.psi_rd * i_m.d)
+            - self.lm_over_lr * i_m.q * psi_dot;
+        st.q += self.alpha * (q - st.q);
+        st.q_hat += self.alpha * (q_hat - st.q_hat);
+        let valid = x.enabled
+            && math::abs(x.omega_s) >= self.omega_s_min
+            && math::abs(i_m.q) >= self.i_sq_min
+            && math::abs(st.q_hat) >= self.q_floor;
+        if !valid {
+            st.valid_steps = 0;
+            return false;
+        }
+        if st.valid_steps < self.settle_steps {
+            st.valid_steps += 1;
+            return false;
+        }
+        let e = (st.q - st.q_hat) / st.q_hat;
+        let e = math::clamp_sym(e, 1.0);
+        st.r_int = clamp(st.r_int * (1.0 + self.k_i_ts * e), self.r_lo, self.r_hi);
+        let target = clamp(st.r_int * (1.0 + self.k_p * e), self.r_lo, self.r_hi);
+        st.r_r += math::clamp_sym(target - st.r_r, self.step_max);
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motor::MotorParams;
+
+    fn mras() -> (Mras, MotorModel) {
+        let m = MotorParams::PAPER.try_build().unwrap();
+        (MrasSettings::DEFAULT.try_build(&m, 2e-4, 1).unwrap(), m)
+    }
+
+    #[test]
+    fn the_series_decay_matches_the_exponential() {
+        for x in [1e-4f32, 2.2e-3, 5.4e-3, 0.02, 0.05] {
+            let exact = -libm::expm1(-(x as f64));
+            let rel = ((decay_series(x) as f64 - exact) / exact).abs();
+            assert!(rel < 2e-6 + (x as f64).powi(3) / 24.0, "{x}: {rel}");
+        }
+    }
+
+    /// The steady state of a plant whose R_r is `k` times the estimate, at
+    /// frame speed `omega_s` with i_sd = i_sd* and i_sq: (Q, Q̂) from the
+    /// formulas of the module's documentation, fed through the step.
+    fn steady_error(k: f32, omega_s: f32, i_sq: f32) -> f32 {
+        let (c, m) = mras();
+        let p = m.params;
+        let i_sd = m.i_sd_ref;
+        let rho = i_sq / i_sd;
+        let i2 = i_sd * i_sd + i_sq * i_sq;
+        let lm2_lr = p.l_m * p.l_m / p.l_r;
+        let id_real2 = i2 / (1.0 + rho * rho / (k * k));
+        let q_plant = omega_s * (m.sigma_l_s * i2 + lm2_lr * id_real2);
+        // Q is the cross product v × i: any voltage with that cross product
+        // against i = (i_sd, i_sq) is the plant's.
+        let i = Dq::new(i_sd, i_sq);
+        let v = Dq::new(-q_plant * i_sq / i2, q_plant * i_sd / i2);
+        let mut st = c.initial();
+        st.i_prev = i;
+        let x = MrasInput {
+            i,
+            v_new: v,
+            omega_s,
+            psi_rd: p.l_m * i_sd,
+            enabled: false,
+        };
+        for _ in 0..400 {
+            c.step(&mut st, &x);
+        }
+        (st.q - st.q_hat) / st.q_hat
+    }
+
+    #[test]
+    fn the_error_has_the_sign_of_the_resistance_error_in_all_quadrants() {
+        for omega_s in [212.0f32, -212.0, 60.0, -60.0] {
+            for i_sq in [3.6f32, -3.6, 7.0, -7.0] {
+                let hot = steady_error(1.3, omega_s, i_sq);
+                let cold = steady_error(0.7, omega_s, i_sq);
+                let same = steady_error(1.0, omega_s, i_sq);
+                assert!(hot > 0.02, "ω_s {omega_s} i_sq {i_sq}: {hot}");
+                assert!(cold < -0.02, "ω_s {omega_s} i_sq {i_sq}: {cold}");
+                assert!(same.abs() < 1e-4, "ω_s {omega_s} i_sq {i_sq}: {same}");
+            }
+        }
+        // The sensitivity at 10 N·m (i_sq = 3.6 A) is 0.43 per unit of ln k.
+        let e = steady_error(1.01, 212.0, 3.6);
+        let s = e / libm::logf(1.01);
+        assert!((s - 0.43).abs() < 0.03, "{s}");
+    }
+
+    #[test]
+    fn it_is_frozen_without_load_speed_or_permission() {
+        let (c, _) = mras();
+        let mut st = c.initial();
+        let r0 = st.r_r;
+        let cases = [
+            (212.0f32, 0.5f32, true), // no load
+            (2.0, 7.0, true),         // near ω_s = 0
+            (212.0, 7.0, false),      // magnetizing or saturated
+        ];
+        for (omega_s, i_sq, enabled) in cases {
+            let x = MrasInput {
+                i: Dq::new(6.19, i_sq),
+                v_new: Dq::new(-100.0, 300.0), // far from the model
+                omega_s,
+                psi_rd: 0.99,
+                enabled,
+            };
+            for _ in 0..5000 {
+                assert!(!c.step(&mut st, &x));
+            }
+            assert_eq!(st.r_r, r0);
+        }
+    }
+
+    #[test]
+    fn it_is_bounded_and_rate_limited() {
+        let (c, m) = mras();
+        let mut st = c.initial();
+        let x = MrasInput {
+            i: Dq::new(6.19, 5.0),
+            v_new: Dq::new(-300.0, 600.0), // Q far above Q̂: "hotter"
+            omega_s: 212.0,
+            psi_rd: 0.99,
+            enabled: true,
+        };
+        let mut last = st.r_r;
+        for _ in 0..50_000 {
+            c.step(&mut st, &x);
+            assert!((st.r_r - last).abs() <= 5.0 * m.params.r_r * 2e-4 * 1.0001);
+            last = st.r_r;
+        }
+        assert!((st.r_r - 2.5 * m.params.r_r).abs() < 1e-4, "{}", st.r_r);
+    }
+
+    #[test]
+    fn settings_are_validated_by_name() {
+        let m = MotorParams::PAPER.try_build().unwrap();
+        type Breaker = fn(&mut MrasSettings);
+        let cases: [(&str, Breaker); 9] = [
+            ("k_i", |s| s.k_i = 0.0),
+            ("k_p", |s| s.k_p = -1.0),
+            ("tau", |s| s.tau = 1e-5),
+            ("omega_s_min", |s| s.omega_s_min = f32::NAN),
+            ("i_sq_min", |s| s.i_sq_min = 0.0),
+            ("settle", |s| s.settle = -1.0),
+            ("r_min", |s| s.r_min = 1.5),
+            ("r_max", |s| s.r_max = 0.9),
+            ("rate_max", |s| s.rate_max = 0.0),
+        ];
+        for (name, f) in cases {
+            let mut s = MrasSettings::DEFAULT;
+            f(&mut s);
+            assert_eq!(s.try_build(&m, 2e-4, 1).unwrap_err().name(), name);
+        }
+        let mut s = MrasSettings::DEFAULT;
+        s.k_i = 1000.0;
+        assert_eq!(s.try_build(&m, 2e-4, 1).unwrap_err().name(), "k_i");
+    }
+}
