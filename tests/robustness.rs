@@ -5,9 +5,14 @@ mod common;
 use common::{load, mean, run};
 use erl_drive::sim::scenario::Scenario;
 
+/// The controller keeps the nominal R_r.
+const ADAPTATION_OFF: (&str, &str) = ("controller.rotor_adaptation.kind", "off");
+
 #[test]
 fn rr_step_keeps_speed_tracking_and_detunes_the_flux_as_theory_says() {
-    let sc = load("robust-rr", &[]);
+    // The paper's drive: the nominal R_r, no adaptation (tests/adaptation.rs
+    // has the adapted drive).
+    let sc = load("robust-rr", &[ADAPTATION_OFF]);
     let (r, m) = run(&sc);
     assert!(m.fault.is_none());
     // Speed tracking survives the +70 % R_r step.
@@ -52,7 +57,7 @@ fn rr_step_keeps_speed_tracking_and_detunes_the_flux_as_theory_says() {
 
 #[test]
 fn rr_step_in_position_mode() {
-    let (_, m) = run(&load("robust-rr-position", &[]));
+    let (_, m) = run(&load("robust-rr-position", &[ADAPTATION_OFF]));
     assert!(m.fault.is_none());
     // The first move (before the step) is clean; after the R_r step the
     // detuned flux (up to +34 %) and orientation error make the -240° move

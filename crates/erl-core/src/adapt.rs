@@ -83,6 +83,9 @@ pub struct MrasSettings {
     pub omega_s_min: f32,
     /// Smallest |i_sq| at which it runs (A).
     pub i_sq_min: f32,
+    /// Largest |dω_s/dt| at which it runs (rad/s², electrical), measured
+    /// as |ω_s − ω̄_s|/τ against the same low-pass.
+    pub omega_s_dot_max: f32,
     /// How long the conditions must hold before it runs (s).
     pub settle: f32,
     /// Lower bound of R̂_r as a fraction of the nominal R_r.
@@ -102,6 +105,9 @@ impl MrasSettings {
     /// the reactive power is still a cross product free of R_s and of the
     /// in-phase voltage errors, so a held position under load adapts; a
     /// standstill without load (ω_s = 0, i_sq = 0) is frozen by both. It
+    /// stops while |dω_s/dt| > 300 rad/s² (speed transients, where the
+    /// sampled models disagree by more than the detuning to be measured:
+    /// a nominal plant's estimate then wanders by up to 8 %). It
     /// waits 20 ms (4τ) after the conditions are met; R̂_r stays in
     /// [0.5, 2.5]·R_r and moves at most 5 R_r/s.
     pub const DEFAULT: Self = Self {
@@ -110,6 +116,7 @@ impl MrasSettings {
         tau: 5.0e-3,
         omega_s_min: 5.0,
         i_sq_min: 1.5,
+        omega_s_dot_max: 300.0,
         settle: 0.02,
         r_min: 0.5,
         r_max: 2.5,
@@ -129,6 +136,7 @@ impl MrasSettings {
         let tau = require("tau", self.tau, self.tau >= t_s, "finite and >= t_s")?;
         let omega_s_min = positive("omega_s_min", self.omega_s_min)?;
         let i_sq_min = positive("i_sq_min", self.i_sq_min)?;
+        let omega_s_dot_max = positive("omega_s_dot_max", self.omega_s_dot_max)?;
         let settle = require(
             "settle",
             self.settle,
@@ -167,6 +175,7 @@ impl MrasSettings {
             k_p,
             omega_s_min,
             i_sq_min,
+            d_omega_max: omega_s_dot_max * tau,
             settle_steps: (settle / t_s) as u32,
             r_lo: r_min * p.r_r,
             r_hi: r_max * p.r_r,
@@ -203,6 +212,7 @@ pub struct Mras {
     k_p: f32,
     omega_s_min: f32,
     i_sq_min: f32,
+    d_omega_max: f32,
     settle_steps: u32,
     r_lo: f32,
     r_hi: f32,
@@ -232,6 +242,8 @@ pub struct MrasState {
     pub q: f32,
     /// Filtered adjustable-model reactive power Q̂ (V·A).
     pub q_hat: f32,
+    /// Filtered frame speed ω̄_s (rad/s).
+    pub omega_s: f32,
     /// Steps in a row with the run conditions met.
     pub valid_steps: u32,
     /// The current sample of the last step (A).
@@ -318,7 +330,10 @@ impl Mras {
             - self.lm_over_lr * i_m.q * psi_dot;
         st.q += self.alpha * (q - st.q);
         st.q_hat += self.alpha * (q_hat - st.q_hat);
+        let d_omega = x.omega_s - st.omega_s;
+        st.omega_s += self.alpha * d_omega;
         let valid = x.enabled
+            && math::abs(d_omega) <= self.d_omega_max
             && math::abs(x.omega_s) >= self.omega_s_min
             && math::abs(i_m.q) >= self.i_sq_min
             && math::abs(st.q_hat) >= self.q_floor;
@@ -456,13 +471,14 @@ mod tests {
     fn settings_are_validated_by_name() {
         let m = MotorParams::PAPER.try_build().unwrap();
         type Breaker = fn(&mut MrasSettings);
-        let cases: [(&str, Breaker); 9] = [
+        let cases: [(&str, Breaker); 10] = [
             ("k_i", |s| s.k_i = 0.0),
             ("k_p", |s| s.k_p = -1.0),
             ("tau", |s| s.tau = 1e-5),
             ("omega_s_min", |s| s.omega_s_min = f32::NAN),
             ("i_sq_min", |s| s.i_sq_min = 0.0),
             ("settle", |s| s.settle = -1.0),
+            ("omega_s_dot_max", |s| s.omega_s_dot_max = 0.0),
             ("r_min", |s| s.r_min = 1.5),
             ("r_max", |s| s.r_max = 0.9),
             ("rate_max", |s| s.rate_max = 0.0),

@@ -21,6 +21,7 @@ pub mod faults;
 pub mod metrics;
 pub mod output;
 pub mod plot;
+pub mod rotor_metrics;
 pub mod scenario;
 pub mod sim;
 pub mod sweep;

@@ -126,6 +126,8 @@ pub struct Metrics {
     pub worst_steady_state_error: f64,
     /// Largest overshoot over all steps (reference unit).
     pub worst_overshoot: f64,
+    /// The rotor-resistance estimate and the flux it keeps.
+    pub rotor: crate::rotor_metrics::RotorMetrics,
 }
 
 fn fault_text<S: serde::Serializer>(f: &Option<Fault>, s: S) -> Result<S::Ok, S::Error> {
@@ -345,6 +347,7 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
         chattering,
         worst_steady_state_error,
         worst_overshoot,
+        rotor: crate::rotor_metrics::compute(sc, run),
     }
 }
 
@@ -454,6 +457,7 @@ pub fn table(m: &Metrics) -> String {
         "  rotor flux {:.4}..{:.4} Wb (worst {:+.2} %), |ψ_rq| ≤ {:.4} Wb (RMS {:.4}), estimate error ≤ {:.4} Wb",
         fx.min, fx.max, fx.max_error_pct, fx.max_abs_flux_rq, fx.rms_flux_rq, fx.max_estimate_error
     );
+    s.push_str(&crate::rotor_metrics::lines(&m.rotor));
     let c = &m.chattering;
     let _ = writeln!(
         s,

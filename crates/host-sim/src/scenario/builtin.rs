@@ -17,6 +17,14 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../../scenarios/robust-rr-position.toml"),
     ),
     (
+        "thermal-drift",
+        include_str!("../../scenarios/thermal-drift.toml"),
+    ),
+    (
+        "cold-start",
+        include_str!("../../scenarios/cold-start.toml"),
+    ),
+    (
         "robust-inertia",
         include_str!("../../scenarios/robust-inertia.toml"),
     ),

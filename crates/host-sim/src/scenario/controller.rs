@@ -498,7 +498,7 @@ impl VoltageLimitSection {
 }
 
 /// `rotor_adaptation = { kind = "mras" | "off", k_i, k_p, tau, omega_s_min,
-/// i_sq_min, settle, r_min, r_max, rate_max }`: erl-core's
+/// i_sq_min, omega_s_dot_max, settle, r_min, r_max, rate_max }`: erl-core's
 /// [`MrasSettings`] with the kind beside them (kept when off).
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -515,6 +515,8 @@ pub struct RotorAdaptationSection {
     pub omega_s_min: f32,
     /// Smallest |i_sq| (A).
     pub i_sq_min: f32,
+    /// Largest |dω_s/dt| (rad/s², electrical).
+    pub omega_s_dot_max: f32,
     /// Hold time of the conditions (s).
     pub settle: f32,
     /// Lower bound, fraction of the nominal R_r.
@@ -545,6 +547,7 @@ impl Default for RotorAdaptationSection {
             tau: m.tau,
             omega_s_min: m.omega_s_min,
             i_sq_min: m.i_sq_min,
+            omega_s_dot_max: m.omega_s_dot_max,
             settle: m.settle,
             r_min: m.r_min,
             r_max: m.r_max,
@@ -562,6 +565,7 @@ impl RotorAdaptationSection {
                 tau: self.tau,
                 omega_s_min: self.omega_s_min,
                 i_sq_min: self.i_sq_min,
+                omega_s_dot_max: self.omega_s_dot_max,
                 settle: self.settle,
                 r_min: self.r_min,
                 r_max: self.r_max,
