@@ -76,8 +76,8 @@ pub fn plant_r_r(sc: &Scenario, t: f64) -> f64 {
     sc.case
         .events
         .iter()
-        .filter(|e| e.at <= t)
-        .last()
+        .rev()
+        .find(|e| e.at <= t)
         .map_or(sc.case.plant.machine.r_r, |e| e.machine.r_r)
 }
 
@@ -100,13 +100,8 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> RotorMetrics {
     let rows = &run.rows;
     let t_end = sc.meta.duration;
     let at = |t: f64| ((t / run.t_s).round() as usize).min(rows.len().saturating_sub(1));
-    let value_at = |steps: &[[f64; 2]], t: f64| {
-        steps
-            .iter()
-            .filter(|s| s[0] <= t)
-            .last()
-            .map_or(0.0, |s| s[1])
-    };
+    let value_at =
+        |steps: &[[f64; 2]], t: f64| steps.iter().rev().find(|s| s[0] <= t).map_or(0.0, |s| s[1]);
     let mut cuts: Vec<f64> = sc
         .meta
         .reference_steps
