@@ -371,6 +371,8 @@ pub struct Sample {
     pub u_dc: f64,
     /// T̂_L (N·m).
     pub t_l_est: f64,
+    /// R̂_r (Ω).
+    pub r_r_est: f64,
 }
 
 impl Sample {
@@ -394,11 +396,13 @@ impl Sample {
             u_sq: f(r.u_sq),
             u_dc: f(r.u_dc),
             t_l_est: f(r.t_l_est),
+            r_r_est: f(r.r_r_est),
         }
     }
 
     /// The sample of a text telemetry line `T t mode Ω Ω* θ i_sd i_sq i_sq*
-    /// ψ̂ u_dc T̂_L` (optionally checksummed).
+    /// ψ̂ u_dc T̂_L R̂_r` (optionally checksummed; R̂_r is NaN from a
+    /// firmware that does not send it).
     pub fn from_text(line: &str) -> Option<Self> {
         let line = unseal(line).unwrap_or(line);
         let mut w = line.split(' ');
@@ -406,7 +410,7 @@ impl Sample {
             return None;
         }
         let v: Vec<f64> = w.map(|x| x.parse::<f64>()).collect::<Result<_, _>>().ok()?;
-        if v.len() != 11 {
+        if v.len() != 11 && v.len() != 12 {
             return None;
         }
         let nan = f64::NAN;
@@ -427,6 +431,7 @@ impl Sample {
             u_sq: nan,
             u_dc: v[9],
             t_l_est: v[10],
+            r_r_est: v.get(11).copied().unwrap_or(nan),
         })
     }
 }

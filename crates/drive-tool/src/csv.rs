@@ -19,7 +19,7 @@ use host_sim::sim::DriveRun;
 use crate::client::Sample;
 
 /// The columns of a recording, in order.
-pub const RECORD_COLUMNS: [&str; 18] = [
+pub const RECORD_COLUMNS: [&str; 19] = [
     "t",
     "speed_ref",
     "speed",
@@ -38,9 +38,10 @@ pub const RECORD_COLUMNS: [&str; 18] = [
     "u_dc",
     "mode",
     "load_torque_est",
+    "r_r_est",
 ];
 
-fn values(s: &Sample) -> [f64; 18] {
+fn values(s: &Sample) -> [f64; 19] {
     [
         s.t,
         s.omega_ref,
@@ -60,6 +61,7 @@ fn values(s: &Sample) -> [f64; 18] {
         s.u_dc,
         s.mode as f64,
         s.t_l_est,
+        s.r_r_est,
     ]
 }
 

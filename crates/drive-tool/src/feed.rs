@@ -183,10 +183,10 @@ mod tests {
 
     #[test]
     fn decimation_keeps_the_stream_within_the_link() {
-        // 5 kHz control, worst-case 72-byte frames.
-        assert_eq!(MAX_FRAME, 72);
-        assert_eq!(decimation_for(115_200, 2e-4), 40); // 125 records/s
-        assert_eq!(decimation_for(921_600, 2e-4), 5); // 1000 records/s
+        // 5 kHz control, worst-case 76-byte frames.
+        assert_eq!(MAX_FRAME, 76);
+        assert_eq!(decimation_for(115_200, 2e-4), 42); // 119 records/s
+        assert_eq!(decimation_for(921_600, 2e-4), 6); // 833 records/s
         assert_eq!(decimation_for(2_000_000, 2e-4), 3); // 1667 records/s
         for baud in [115_200, 921_600, 2_000_000] {
             let every = decimation_for(baud, 2e-4) as f64;

@@ -358,7 +358,7 @@ impl Console {
         false
     }
 
-    /// A telemetry line: `T t mode Ω Ω* θ i_sd i_sq i_sq* ψ̂ u_dc T̂_L`.
+    /// A telemetry line: `T t mode Ω Ω* θ i_sd i_sq i_sq* ψ̂ u_dc T̂_L R̂_r`.
     ///
     /// `t_ms` is the time since boot (ms), printed as seconds with three
     /// decimals, exact however long the board has run.
@@ -378,6 +378,7 @@ impl Console {
             (tel.psi_rd_est, 4),
             (tel.u_dc, 1),
             (tel.t_l_est, 2),
+            (tel.r_r_est, 4),
         ] {
             let _ = out.push(' ');
             fixed(out, v, dec);
@@ -598,8 +599,11 @@ mod tests {
         let (_, mut d) = setup();
         let mut out = OutLine::new();
         Console::telemetry(&mut d, 1_500, &mut out);
-        assert_eq!(out.split(' ').count(), 12, "{out}");
+        assert_eq!(out.split(' ').count(), 13, "{out}");
         assert!(out.starts_with("T 1.500 0 "), "{out}");
+        // The last field is the rotor-resistance estimate (the nominal R_r
+        // before any adaptation).
+        assert!(out.ends_with(" 1.8400"), "{out}");
         Console::telemetry(&mut d, 86_400_007, &mut out);
         assert!(out.starts_with("T 86400.007 0 "), "{out}");
     }

@@ -7,6 +7,7 @@
 //! value changes nothing.
 
 use erl_core::DriveSettings;
+use erl_core::adapt::{MrasSettings, RotorAdaptation};
 use erl_core::reaching::{Shape, Switching};
 
 macro_rules! params {
@@ -105,6 +106,28 @@ fn set_epsilon(sw: &mut Switching, v: f32) {
     };
 }
 
+/// k_i of the rotor adaptation, 0 when it is off.
+fn adaptation_k_i(a: &RotorAdaptation) -> f32 {
+    match a {
+        RotorAdaptation::Mras(m) => m.k_i,
+        RotorAdaptation::Off => 0.0,
+    }
+}
+
+/// Sets k_i; 0 turns the adaptation off, any other value turns it on (with
+/// the shipped settings if it was off).
+fn set_adaptation_k_i(a: &mut RotorAdaptation, v: f32) {
+    *a = if v == 0.0 {
+        RotorAdaptation::Off
+    } else {
+        let m = match *a {
+            RotorAdaptation::Mras(m) => m,
+            RotorAdaptation::Off => MrasSettings::DEFAULT,
+        };
+        RotorAdaptation::Mras(MrasSettings { k_i: v, ..m })
+    };
+}
+
 params! {
     SpeedKOmega = "speed.k_omega", "1/s": |s| s.speed.k_omega, |t, v| t.speed.k_omega = v;
     SpeedK = "speed.reaching.k", "rad/s^2": |s| s.speed.reaching.k, |t, v| t.speed.reaching.k = v;
@@ -132,6 +155,7 @@ params! {
     LimitOmega = "limits.omega_max", "rad/s": |s| s.limits.omega_max, |t, v| t.limits.omega_max = v;
     LimitTemp = "limits.temperature_max", "degC": |s| s.limits.temperature_max, |t, v| t.limits.temperature_max = v;
     LimitPhaseOpen = "limits.phase_open_current", "A": |s| s.limits.phase_open_current, |t, v| t.limits.phase_open_current = v;
+    AdaptKi = "rotor_adaptation.mras.k_i", "1/s, 0 = off": |s| adaptation_k_i(&s.rotor_adaptation), |t, v| set_adaptation_k_i(&mut t.rotor_adaptation, v);
     OuterDecimation = "outer_decimation", "steps": |s| s.outer_decimation as f32, |t, v| t.outer_decimation = if v >= 1.0 && v == (v as u32) as f32 { v as u32 } else { 0 };
 }
 

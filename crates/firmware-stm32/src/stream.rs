@@ -27,7 +27,7 @@ pub const TAG_RECORD: u8 = 0x01;
 
 /// The longest encoded record (tag, postcard bytes with the varint of `k`
 /// at its longest, CRC), before COBS.
-pub const MAX_PAYLOAD: usize = 1 + 5 + 1 + 15 * 4 + 2;
+pub const MAX_PAYLOAD: usize = 1 + 5 + 1 + 16 * 4 + 2;
 
 /// The longest frame on the wire: COBS adds one byte per 254 (one here),
 /// plus the two delimiters.
@@ -72,6 +72,8 @@ pub struct Record {
     pub u_dc: f32,
     /// T̂_L, the observer's load torque (N·m).
     pub t_l_est: f32,
+    /// R̂_r, the rotor-resistance estimate (Ω).
+    pub r_r_est: f32,
 }
 
 impl Record {
@@ -95,6 +97,7 @@ impl Record {
             psi_rd_est: t.psi_rd_est,
             u_dc: t.u_dc,
             t_l_est: t.t_l_est,
+            r_r_est: t.r_r_est,
         }
     }
 }
@@ -364,6 +367,7 @@ mod tests {
             psi_rd_est: 1.2,
             u_dc: 300.0,
             t_l_est: 0.0,
+            r_r_est: 1.84,
         }
     }
 
