@@ -11,6 +11,15 @@ for s in speed-steps position-square speed-steps-ideal position-square-ideal rob
     "$sim" run "$s" --out "$out/$s" > /dev/null
     cp "$out/$s/$s.png" "docs/figures/$s.png"
 done
+# The rotor adaptation: each scenario with it (the default) and without.
+for s in robust-rr robust-rr-position thermal-drift cold-start; do
+    "$sim" run "$s" --out "$out/$s-off" --set controller.rotor_adaptation.kind=off > /dev/null
+    cp "$out/$s-off/$s.png" "docs/figures/$s-off.png"
+done
+for s in thermal-drift cold-start; do
+    "$sim" run "$s" --out "$out/$s" > /dev/null
+    cp "$out/$s/$s.png" "docs/figures/$s.png"
+done
 for s in robust-inertia robust-inertia-position; do
     "$sim" run "$s" --out "$out/$s" > /dev/null
     cp "$out/$s/$s.png" "docs/figures/$s.png"
