@@ -284,7 +284,7 @@ pub fn write_sweep(
         csv.push(',');
         csv.push_str(k);
     }
-    csv.push_str(",fault,worst_steady_state_error,worst_overshoot,load_dip,flux_error_pct,max_abs_flux_rq,tv_u_sq,torque_ripple_rms\n");
+    csv.push_str(",fault,worst_steady_state_error,worst_overshoot,load_dip,flux_error_pct,max_abs_flux_rq,tv_u_sq,torque_ripple_rms,flux_error_after_event_pct,max_abs_flux_rq_after_event,r_r_est_error_pct\n");
     for r in rows {
         let m = &r.metrics;
         csv.push_str(&r.index.to_string());
@@ -292,8 +292,11 @@ pub fn write_sweep(
             csv.push_str(&format!(",{v:.6e}"));
         }
         let dip = m.load_steps.iter().map(|l| l.dip).fold(0.0, f64::max);
+        // The flux from 0.3 s after the last plant change, and the worst
+        // estimate error at the end of a loaded segment (NaN without one).
+        let after = m.rotor.flux_after_event.as_ref();
         csv.push_str(&format!(
-            ",{},{:.6e},{:.6e},{:.6e},{:.4},{:.6e},{:.6e},{:.6e}\n",
+            ",{},{:.6e},{:.6e},{:.6e},{:.4},{:.6e},{:.6e},{:.6e},{:.4},{:.6e},{:.4}\n",
             m.fault
                 .map(|f| f.to_string())
                 .unwrap_or_default()
@@ -305,6 +308,9 @@ pub fn write_sweep(
             m.flux.max_abs_flux_rq,
             m.chattering.tv_u_sq,
             m.chattering.torque_ripple_rms,
+            after.map_or(f64::NAN, |w| w.max_error_pct),
+            after.map_or(f64::NAN, |w| w.max_abs_flux_rq),
+            m.rotor.worst_loaded_error_pct,
         ));
     }
     let path = dir.join("sweep.csv");
