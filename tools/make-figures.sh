@@ -29,5 +29,7 @@ cp "$out/compare/compare.png" docs/figures/compare-smc.png
 cp "$out/compare/compare.csv" docs/figures/compare-smc.csv
 "$sim" sweep crates/host-sim/sweeps/robust-rr-mc.toml --out "$out/mc" > /dev/null
 cp "$out/mc/envelope.png" docs/figures/robust-rr-mc-envelope.png
+"$sim" sweep crates/host-sim/sweeps/robust-rr-mc-off.toml --out "$out/mc-off" > /dev/null
+cp "$out/mc-off/envelope.png" docs/figures/robust-rr-mc-off-envelope.png
 rm -rf "$out"
 ls -la docs/figures

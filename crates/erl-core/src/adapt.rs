@@ -53,7 +53,7 @@
 use crate::current::RotorTerms;
 use crate::error::{ParamError, positive, require};
 use crate::math;
-use crate::motor::MotorModel;
+use crate::motor::{MotorModel, MotorParams};
 use crate::transforms::Dq;
 
 /// Rotor-resistance adaptation.
@@ -122,6 +122,21 @@ impl MrasSettings {
         r_max: 2.5,
         rate_max: 5.0,
     };
+
+    /// These settings for an inverter whose uncompensated voltage error is
+    /// `v_error` (V, e.g. the dead time's t_d/T_s·U_dc): |ω_s|,min raised
+    /// to where the rated back-EMF ω_s(L_m/L_r)ψ_r* is ten times the error,
+    /// ω_s,min = 10·v_error·L_r/(L_m ψ_r*). A 1 µs dead time at 5 kHz and
+    /// 400 V gives 21.5 rad/s for the paper's motor: a held position is then
+    /// frozen (the error is no longer small against the slip's reactive
+    /// power).
+    pub fn with_voltage_error(self, motor: &MotorParams, v_error: f32) -> Self {
+        let w = 10.0 * v_error * motor.l_r / (motor.l_m * motor.psi_r_ref);
+        Self {
+            omega_s_min: math::max(self.omega_s_min, w),
+            ..self
+        }
+    }
 
     /// Validates and builds the MRAS for `motor` at the sample period `t_s`
     /// (s) with `delay_periods` (0 or 1) of computation delay.
@@ -357,7 +372,6 @@ impl Mras {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motor::MotorParams;
 
     fn mras() -> (Mras, MotorModel) {
         let m = MotorParams::PAPER.try_build().unwrap();
@@ -465,6 +479,15 @@ mod tests {
             last = st.r_r;
         }
         assert!((st.r_r - 2.5 * m.params.r_r).abs() < 1e-4, "{}", st.r_r);
+    }
+
+    #[test]
+    fn a_voltage_error_raises_the_frequency_threshold() {
+        let p = MotorParams::PAPER;
+        let m = MrasSettings::DEFAULT.with_voltage_error(&p, 1e-6 / 2e-4 * 400.0);
+        assert!((m.omega_s_min - 21.46).abs() < 0.01, "{}", m.omega_s_min);
+        let m = MrasSettings::DEFAULT.with_voltage_error(&p, 0.0);
+        assert_eq!(m.omega_s_min, MrasSettings::DEFAULT.omega_s_min);
     }
 
     #[test]

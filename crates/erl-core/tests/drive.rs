@@ -490,3 +490,35 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn the_rotor_estimate_starts_nominal_and_follows_the_nominal_rotor() {
+    use erl_core::adapt::{MrasSettings, RotorAdaptation};
+    let s = DriveSettings::digital(2e-4);
+    assert!(matches!(s.rotor_adaptation, RotorAdaptation::Mras(_)));
+    assert_eq!(
+        DriveSettings::paper(2e-4).rotor_adaptation,
+        RotorAdaptation::Off
+    );
+    let mut d = Drive::new(s.try_build().unwrap());
+    assert_eq!(d.telemetry().r_r_est, 1.84);
+    // Calibrating and magnetizing (no current flows here): frozen.
+    d.command(Command::Run(ControlMode::Speed)).unwrap();
+    let _ = run(&mut d, 0, 2000, healthy);
+    assert_eq!(d.telemetry().r_r_est, 1.84);
+    // A gain change keeps the estimate; a new nominal R_r resets it.
+    let mut t = s;
+    t.speed.k_omega = -900.0;
+    d.reconfigure(t.try_build().unwrap()).unwrap();
+    assert_eq!(d.telemetry().r_r_est, 1.84);
+    t.motor.r_r = 2.0;
+    d.reconfigure(t.try_build().unwrap()).unwrap();
+    assert_eq!(d.telemetry().r_r_est, 2.0);
+    // A bad setting is named by its path.
+    t.rotor_adaptation = RotorAdaptation::Mras(MrasSettings {
+        k_i: f32::NAN,
+        ..MrasSettings::DEFAULT
+    });
+    let e = t.try_build().unwrap_err();
+    assert_eq!(e.path.to_string(), "rotor_adaptation.mras.k_i");
+}

@@ -153,6 +153,9 @@ impl SimulatedBoard {
         case.drive.svm = b.svm;
         case.drive.sensing = b.sensing;
         case.drive.encoder_counts_per_rev = b.encoder_counts_per_rev;
+        case.drive.rotor_adaptation = self
+            .profile
+            .rotor_adaptation(&case.drive.motor, case.drive.rotor_adaptation);
         Ok(())
     }
 }

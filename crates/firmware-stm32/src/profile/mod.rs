@@ -26,6 +26,8 @@
 //! `docs/boards.md` lists every fact with its source and what could not be
 //! confirmed.
 
+use erl_core::adapt::RotorAdaptation;
+use erl_core::motor::MotorParams;
 use erl_core::{CurrentSensing, DriveSettings};
 
 /// A raw ADC conversion result (right-aligned, 0..=`adc_max`).
@@ -471,7 +473,21 @@ impl BoardProfile {
         s.sensing = CurrentSensing::Selected {
             min_window: self.min_low_side_window(),
         };
+        s.rotor_adaptation = self.rotor_adaptation(&s.motor, s.rotor_adaptation);
         s
+    }
+
+    /// `a` with its frequency threshold raised for this board's
+    /// uncompensated dead time: t_d/T_s·u_dc_max of voltage error
+    /// (`MrasSettings::with_voltage_error`).
+    pub fn rotor_adaptation(&self, motor: &MotorParams, a: RotorAdaptation) -> RotorAdaptation {
+        match a {
+            RotorAdaptation::Mras(m) => {
+                let v_error = self.dead_time_ns as f32 * 1e-9 * self.pwm_hz as f32 * self.u_dc_max;
+                RotorAdaptation::Mras(m.with_voltage_error(motor, v_error))
+            }
+            RotorAdaptation::Off => RotorAdaptation::Off,
+        }
     }
 }
 
