@@ -354,14 +354,6 @@ impl DriveSettings {
         }
         let observer = self.observer.try_build(&motor, t_s).within("observer")?;
         let flux = self.flux.try_build(&motor, t_s).within("flux")?;
-        let adapt = match self.rotor_adaptation {
-            RotorAdaptation::Off => None,
-            RotorAdaptation::Mras(m) => Some(
-                m.try_build(&motor, t_s, self.delay.periods())
-                    .within("mras")
-                    .within("rotor_adaptation")?,
-            ),
-        };
         let svm = self.svm.try_build().within("svm")?;
         let v_limit_per_u_dc = match self.voltage_limit {
             VoltageLimit::Hexagon => None,
@@ -412,6 +404,26 @@ impl DriveSettings {
                 "above n_p * 2 * omega_max * t_s / (2 pi / counts): too coarse for the speed limit",
             ));
         }
+        // Last, after every check of the motor. The adaptation's series for
+        // the flux model needs T_r ≥ 50 T_s at the nominal R_r (and r_max
+        // times that within its bound): a motor beyond it is the motor's
+        // error.
+        let adapt = match self.rotor_adaptation {
+            RotorAdaptation::Off => None,
+            RotorAdaptation::Mras(m) => Some({
+                let p = &motor.params;
+                require(
+                    "r_r",
+                    p.r_r,
+                    t_s * p.r_r / p.l_r <= 0.02,
+                    "such that t_s * r_r / l_r <= 0.02 with the rotor adaptation (T_r >= 50 t_s)",
+                )
+                .within("motor")?;
+                m.try_build(&motor, t_s, self.delay.periods())
+                    .within("mras")
+                    .within("rotor_adaptation")?
+            }),
+        };
         Ok(DriveConfig {
             settings: *self,
             motor,
