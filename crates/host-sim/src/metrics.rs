@@ -128,6 +128,8 @@ pub struct Metrics {
     pub worst_overshoot: f64,
     /// Field weakening, if the field was weakened.
     pub weakening: Option<crate::weakening::WeakeningMetrics>,
+    /// The rotor-resistance estimate and the flux it keeps.
+    pub rotor: crate::rotor_metrics::RotorMetrics,
 }
 
 fn fault_text<S: serde::Serializer>(f: &Option<Fault>, s: S) -> Result<S::Ok, S::Error> {
@@ -348,6 +350,7 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> Metrics {
         worst_steady_state_error,
         worst_overshoot,
         weakening: crate::weakening::compute(sc, run),
+        rotor: crate::rotor_metrics::compute(sc, run),
     }
 }
 
@@ -457,6 +460,7 @@ pub fn table(m: &Metrics) -> String {
         "  rotor flux {:.4}..{:.4} Wb (worst {:+.2} %), |ψ_rq| ≤ {:.4} Wb (RMS {:.4}), estimate error ≤ {:.4} Wb",
         fx.min, fx.max, fx.max_error_pct, fx.max_abs_flux_rq, fx.rms_flux_rq, fx.max_estimate_error
     );
+    s.push_str(&crate::rotor_metrics::lines(&m.rotor));
     let c = &m.chattering;
     let _ = writeln!(
         s,

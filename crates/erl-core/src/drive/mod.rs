@@ -148,6 +148,7 @@ impl Drive {
     pub fn new(cfg: DriveConfig) -> Self {
         let mut st = DriveState::new(cfg.flux.psi_min());
         st.fw = crate::weakening::WeakeningState::rated(cfg.motor.i_sd_ref);
+        st.reset_rotor_estimate(&cfg);
         Self { cfg, st }
     }
 
@@ -159,7 +160,8 @@ impl Drive {
     /// faulted, with the field named; when it is accepted, the encoder and
     /// the estimators start over (the next count is a new reference, the
     /// observer and the flux model restart from rest), and a change of the
-    /// sensing needs a new offset calibration.
+    /// sensing needs a new offset calibration. The rotor-resistance
+    /// estimate is kept unless the nominal rotor or the adaptation changes.
     pub fn reconfigure(&mut self, cfg: DriveConfig) -> Result<(), ReconfigureError> {
         if let Some(field) = self.cfg.structural_difference(&cfg) {
             if !matches!(self.st.mode, Mode::Idle | Mode::Fault) {
@@ -170,7 +172,17 @@ impl Drive {
                 self.st.calibrated = false;
             }
         }
+        let (a, b) = (&self.cfg.settings, &cfg.settings);
+        let rotor_changed = a.motor.r_r != b.motor.r_r
+            || a.motor.l_r != b.motor.l_r
+            || a.motor.l_m != b.motor.l_m
+            || a.rotor_adaptation != b.rotor_adaptation;
         self.cfg = cfg;
+        if rotor_changed {
+            self.st.reset_rotor_estimate(&self.cfg);
+        } else {
+            self.st.apply_rotor_estimate(&self.cfg);
+        }
         if self.st.outer_tick >= cfg.outer_decimation {
             self.st.outer_tick = 0;
         }
@@ -225,6 +237,7 @@ impl Drive {
             s_speed: st.speed_smc.s,
             s_position: r.s_position,
             s_dq: r.s_dq,
+            r_r_est: st.adapt.r_r,
         }
     }
 
@@ -397,6 +410,7 @@ impl Drive {
             theta_sl: math::wrap_pi(-theta_e),
             ..FluxState::with_flux(self.cfg.motor.params.psi_r_ref, self.cfg.flux.psi_min())
         };
+        st.apply_rotor_estimate(&self.cfg);
         st.i_ref = Dq::new(self.cfg.motor.i_sd_ref, 0.0);
         st.i_ref_prev = st.i_ref;
         st.fw = crate::weakening::WeakeningState::rated(self.cfg.motor.i_sd_ref);

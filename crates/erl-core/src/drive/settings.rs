@@ -2,6 +2,7 @@
 //! into a [`DriveConfig`].
 
 use super::config::{CurrentCtl, DriveConfig, SpeedCtl};
+use crate::adapt::{MrasSettings, RotorAdaptation};
 use crate::current::{CurrentPredictor, CurrentSmcSettings};
 use crate::error::{ParamError, Within, positive, require};
 use crate::fault::FaultLimits;
@@ -25,6 +26,16 @@ pub enum ComputationDelay {
     /// The voltage is applied one period later (a real digital drive); the
     /// current is predicted over the delay and the angle advanced by 1.5 T_s.
     OnePeriod,
+}
+
+impl ComputationDelay {
+    /// Whole periods between the sample and the voltage it produces.
+    pub const fn periods(self) -> u8 {
+        match self {
+            Self::None => 0,
+            Self::OnePeriod => 1,
+        }
+    }
 }
 
 /// Where f₁ = T_L/J in (25) and (41) comes from.
@@ -209,6 +220,9 @@ pub struct DriveSettings {
     pub speed_source: SpeedSource,
     /// Rotor-flux model.
     pub flux: FluxModelSettings,
+    /// Online rotor-resistance adaptation of the slip (7) and the flux
+    /// model (5).
+    pub rotor_adaptation: RotorAdaptation,
     /// Modulator.
     pub svm: SvmSettings,
     /// Voltage limit before the modulator.
@@ -250,6 +264,9 @@ impl DriveSettings {
             load: LoadCompensation::Observer,
             speed_source: SpeedSource::Observer,
             flux: FluxModelSettings { psi_min: 0.05 },
+            // The paper's drive keeps the nominal R_r: its Fig. 5 and 6 are
+            // the detuned drive (docs/adaptation.md).
+            rotor_adaptation: RotorAdaptation::Off,
             svm: SvmSettings {
                 duty_min: 0.0,
                 duty_max: 1.0,
@@ -277,7 +294,8 @@ impl DriveSettings {
     /// mode); the current loops' α = 0.05 1/A², which moves the ERL's
     /// transition from k/δ₀ to k to |S| = 2–6 A, beyond the 3.2 A that one
     /// full-voltage period moves the current; k_id = 150 V (the paper's
-    /// 30 V is below the d-axis disturbance of a detuned flux).
+    /// 30 V is below the d-axis disturbance of a detuned flux); the rotor
+    /// resistance adapted online ([`MrasSettings::DEFAULT`]).
     pub const fn digital(t_s: f32) -> Self {
         const fn current(k: f32, epsilon: f32) -> ReachingLawSettings {
             ReachingLawSettings::erl(k, 0.01, 0.05, 2).with_boundary_layer(epsilon)
@@ -301,6 +319,7 @@ impl DriveSettings {
                 reaching_d: current(150.0, 3.0),
                 reaching_q: current(150.0, 3.0),
             },
+            rotor_adaptation: RotorAdaptation::Mras(MrasSettings::DEFAULT),
             ..paper
         }
     }
@@ -447,6 +466,26 @@ impl DriveSettings {
                 "above n_p * 2 * omega_max * t_s / (2 pi / counts): too coarse for the speed limit",
             ));
         }
+        // Last, after every check of the motor. The adaptation's series for
+        // the flux model needs T_r ≥ 50 T_s at the nominal R_r (and r_max
+        // times that within its bound): a motor beyond it is the motor's
+        // error.
+        let adapt = match self.rotor_adaptation {
+            RotorAdaptation::Off => None,
+            RotorAdaptation::Mras(m) => Some({
+                let p = &motor.params;
+                require(
+                    "r_r",
+                    p.r_r,
+                    t_s * p.r_r / p.l_r <= 0.02,
+                    "such that t_s * r_r / l_r <= 0.02 with the rotor adaptation (T_r >= 50 t_s)",
+                )
+                .within("motor")?;
+                m.try_build(&motor, t_s, self.delay.periods())
+                    .within("mras")
+                    .within("rotor_adaptation")?
+            }),
+        };
         Ok(DriveConfig {
             settings: *self,
             motor,
@@ -460,6 +499,7 @@ impl DriveSettings {
             inv_t_s: 1.0 / t_s,
             observer,
             flux,
+            adapt,
             svm,
             v_limit_per_u_dc,
             inverter_comp,
