@@ -103,13 +103,18 @@ fn torque_current(
     theta: f32,
     f1: f32,
 ) -> (f32, bool) {
+    // b of (25) and (41) on the flux reference ψ_r* = L_m·i_sd* (the
+    // weakened one above base speed): below base speed it is the paper's
+    // constant, and the estimate's transients (magnetizing, the MRAS moving
+    // the flux model) do not enter the torque constant.
+    let inv_psi = 1.0 / (cfg.motor.params.l_m * st.fw.i_sd_ref);
     if st.mode == Mode::Speed {
         let x = SpeedInput {
             omega,
             omega_ref: st.speed_ref.omega,
             omega_ref_dot: st.speed_ref.omega_dot,
             f1,
-            inv_psi: st.flux.inv_psi,
+            inv_psi,
         };
         let out: SpeedOutput = match &cfg.speed {
             SpeedCtl::Smc(c) => {
@@ -149,7 +154,7 @@ fn torque_current(
             theta_ref_dot: st.pos_ref.theta_dot,
             theta_ref_ddot: st.pos_ref.theta_ddot,
             f1,
-            inv_psi: st.flux.inv_psi,
+            inv_psi,
         };
         let c = &cfg.position;
         let out = match i_sq_limit(cfg, st, true) {

@@ -33,7 +33,7 @@ use crate::profile::BoardProfile;
 /// The magic at offset 0.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"ERLS");
 /// The format version this firmware writes and reads.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// The programming unit (bytes): one double word (RM0440, "Flash program
 /// and erase operations": main memory is programmed 64 bits at a time, with
 /// 8 ECC bits).
@@ -325,7 +325,7 @@ mod tests {
         let p = postcard::to_slice(&s, &mut buf).unwrap();
         assert_eq!(
             (VERSION, p.len(), crc32(p)),
-            (1, 260, 0x0F9C_BCEC),
+            (2, 323, 0x88A3_2063),
             "DriveSettings' serialized form changed: bump store::format::VERSION"
         );
     }

@@ -137,7 +137,7 @@ fn a_bad_newest_record_falls_back_to_the_other_slot_or_the_defaults() {
     // Another version: rewrite the version field and the CRC.
     put(&mut st, 1, &set(2), 5, board());
     let page = st.flash().page_mut(1);
-    page[4] = 2;
+    page[4..6].copy_from_slice(&(format::VERSION + 1).to_le_bytes());
     let n = usize::from(u16::from_le_bytes([page[6], page[7]]));
     let at = format::HEADER + format::padded(n);
     let crc = format::crc32(&page[..at]);
@@ -149,7 +149,7 @@ fn a_bad_newest_record_falls_back_to_the_other_slot_or_the_defaults() {
         l.slots[1],
         Slot::Checked {
             seq: 5,
-            why: Rejected::Version(2)
+            why: Rejected::Version(format::VERSION + 1)
         }
     );
     // The next save keeps the slot in use and numbers past every record.

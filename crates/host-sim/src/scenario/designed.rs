@@ -145,6 +145,9 @@ pub(super) fn settings(
     out.reference_derivative = file.reference_derivative;
     out.calibration_samples = file.calibration_samples;
     out.magnetized_fraction = file.magnetized_fraction;
+    out.rotor_adaptation = file.rotor_adaptation;
+    out.field_weakening = file.field_weakening;
+    out.inverter_compensation = file.inverter_compensation;
     if out.outer_decimation != 1 {
         return Err(err(
             source,
