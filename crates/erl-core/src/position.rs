@@ -89,7 +89,8 @@ pub struct PositionInput {
     pub theta_ref_ddot: f32,
     /// f₁ = T_L/J (rad/s²).
     pub f1: f32,
-    /// 1/max(ψ̂_rd, ψ_min) (1/Wb): the flux the torque constant uses.
+    /// 1/ψ_r* (1/Wb): the flux the torque constant uses (the drive passes its
+    /// flux reference L_m·i_sd*, the weakened one above base speed).
     pub inv_psi: f32,
 }
 

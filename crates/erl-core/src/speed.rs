@@ -110,7 +110,8 @@ pub struct SpeedInput {
     pub omega_ref_dot: f32,
     /// f₁ = T_L/J (rad/s²): known or estimated load, 0 if neither.
     pub f1: f32,
-    /// 1/max(ψ̂_rd, ψ_min) (1/Wb): the flux the torque constant uses.
+    /// 1/ψ_r* (1/Wb): the flux the torque constant uses (the drive passes its
+    /// flux reference L_m·i_sd*, the weakened one above base speed).
     pub inv_psi: f32,
 }
 

@@ -507,7 +507,12 @@ fn adapt_rotor(cfg: &DriveConfig, m: &Mras, st: &mut DriveState, f: &Feedback) {
         v_new: st.v_applied,
         omega_s: st.flux.omega_s,
         psi_rd: st.flux.psi_rd,
-        enabled: matches!(st.mode, Mode::Speed | Mode::Position) && !st.v_saturated,
+        // Frozen also while the outer loop is at its current limit: a
+        // torque-limited move sweeps the frame speed through zero under
+        // full current, where the reactive power says little.
+        enabled: matches!(st.mode, Mode::Speed | Mode::Position)
+            && !st.v_saturated
+            && !st.outer_limited,
     };
     if m.step(&mut st.adapt, &x) {
         cfg.flux
