@@ -418,11 +418,15 @@ impl Standstill {
         if !steady {
             return Ok(());
         }
-        self.levels[k] = Level {
-            sums: self.sums,
-            v: mv,
-            i: mi,
-        };
+        // k ≤ levels < LEVELS_MAX by construction; `get_mut` keeps the step
+        // free of a panic path.
+        if let Some(slot) = self.levels.get_mut(k) {
+            *slot = Level {
+                sums: self.sums,
+                v: mv,
+                i: mi,
+            };
+        }
         let n = self.p.s.levels as usize;
         if k < n {
             self.phase = Phase::Level(k + 1);
@@ -481,7 +485,12 @@ impl Standstill {
     /// e^(jω_h·k·T_s) as (sin, cos), periodic over the 20 samples of a
     /// period.
     fn hf_phase(&self, k: u32) -> (f64, f64) {
-        let (s, c) = self.p.hf_table[(k % 20) as usize];
+        let (s, c) = self
+            .p
+            .hf_table
+            .get((k % 20) as usize)
+            .copied()
+            .unwrap_or((0.0, 1.0));
         (f64::from(s), f64::from(c))
     }
 
