@@ -42,6 +42,23 @@ fn krause_3hp_speed_steps_meet_the_design_bounds() {
 }
 
 /// The same motor: a ±240° square wave against 2/3 rated torque.
+/// Krause's 50 hp motor, rated 1705 rpm = 178.55 rad/s: the same steps and
+/// load, with the board's dead time fed forward by the design.
+#[test]
+fn krause_50hp_speed_steps_meet_the_design_bounds() {
+    let m = run("scenarios/designed/krause-50hp-speed.toml", &[]);
+    let rated = 178.55;
+    assert!(m.fault.is_none(), "{:?}", m.fault);
+    assert_eq!(m.steps.len(), 3);
+    for s in &m.steps {
+        assert!(s.overshoot_pct <= 2.0, "overshoot {} %", s.overshoot_pct);
+        assert!(s.steady_state_error_max <= 0.005 * rated, "{s:?}");
+    }
+    let l = &m.load_steps[0];
+    assert!(l.recovery_time.is_some_and(|t| t <= 0.1), "{l:?}");
+    assert!(m.flux.max_error_pct.abs() <= 3.0, "{:?}", m.flux);
+}
+
 #[test]
 fn krause_3hp_position_square_meets_the_design_bounds() {
     let m = run("scenarios/designed/krause-3hp-position.toml", &[]);

@@ -450,6 +450,16 @@ pub fn design_with(
     };
     s.encoder_counts_per_rev = board.encoder_counts_per_rev;
     s.limits = board.limits;
+    // The board's dead time fed forward (a board fact: the PWM timer's
+    // dead-time setting), t_d/T_s·u_dc a leg, building up over 2 % of the
+    // current limit; the devices' drops are not known before commissioning
+    // measures the whole error.
+    if board.dead_time > 0.0 {
+        s.inverter_compensation = crate::drive::InverterCompensation::PhaseError {
+            volts: board.dead_time / t_s * board.u_dc,
+            i_0: 0.02 * i_max,
+        };
+    }
     s.try_build().map_err(DesignError::Settings)?;
     Ok(Design {
         settings: s,

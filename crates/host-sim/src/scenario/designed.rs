@@ -147,7 +147,10 @@ pub(super) fn settings(
     out.magnetized_fraction = file.magnetized_fraction;
     out.rotor_adaptation = file.rotor_adaptation;
     out.field_weakening = file.field_weakening;
-    out.inverter_compensation = file.inverter_compensation;
+    if c.inverter_compensation.is_some() {
+        // The file's own measurement wins over the board's dead time.
+        out.inverter_compensation = file.inverter_compensation;
+    }
     if out.outer_decimation != 1 {
         return Err(err(
             source,
