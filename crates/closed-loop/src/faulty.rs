@@ -35,6 +35,8 @@ pub enum SensorFault {
     EncoderCut,
     /// Spurious encoder counts each reading, uniform in ±n.
     EncoderNoise(i32),
+    /// The encoder counts backwards (its A and B channels swapped).
+    EncoderReversed,
 }
 
 /// What a frozen reading froze at.
@@ -133,6 +135,7 @@ impl<B: SimBoard> PositionEncoder for FaultyBoard<B> {
                 let noise = (self.rng.uniform() * 2.0 - 1.0) * n as f64;
                 c.wrapping_add(noise as i32 as u32)
             }
+            Some(SensorFault::EncoderReversed) => 0u32.wrapping_sub(c),
             _ => c,
         })
     }

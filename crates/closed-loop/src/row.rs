@@ -61,7 +61,8 @@ pub struct Row {
     pub i_sq: f64,
     /// Plant phase currents (A).
     pub i_abc: [f64; 3],
-    /// The plant's rotor flux in the controller's frame, d (Wb).
+    /// The plant's rotor flux in the controller's frame and model (the
+    /// inverse-Γ ψ_R for an inverse-Γ controller), d (Wb).
     pub flux_rd: f64,
     /// q (Wb): the orientation error.
     pub flux_rq: f64,
@@ -162,6 +163,32 @@ impl Row {
     }
 }
 
+/// The plant's rotor flux (Wb, αβ) in the controller's model: the T
+/// model's ψ_r, or for a controller in the inverse-Γ form (its `l_m` equal
+/// to its `l_r`, as commissioning identifies it) the inverse-Γ rotor flux
+/// ψ_R = (L_m/L_r)·ψ_r with the plant's present L_m: the secant
+/// |ψ_r − L_lr·i_r|/|i_s + i_r| of its magnetizing branch.
+fn model_rotor_flux(drive: &Drive, b: &HostBoard) -> [f64; 2] {
+    let psi_r = b.plant.fluxes().psi_r;
+    let m = &drive.config().settings().motor;
+    let p = &b.plant.params().machine;
+    let l_lr = p.l_r - p.l_m;
+    if m.l_m != m.l_r || l_lr <= 0.0 {
+        return psi_r;
+    }
+    let c = b.plant.currents();
+    let i_m = [c.i_s[0] + c.i_r[0], c.i_s[1] + c.i_r[1]];
+    let psi_m = [psi_r[0] - l_lr * c.i_r[0], psi_r[1] - l_lr * c.i_r[1]];
+    let i = libm::hypot(i_m[0], i_m[1]);
+    let l_m = if i > 1e-6 {
+        libm::hypot(psi_m[0], psi_m[1]) / i
+    } else {
+        p.l_m
+    };
+    let k = l_m / (l_m + l_lr);
+    [k * psi_r[0], k * psi_r[1]]
+}
+
 /// The row of period time `t`: the plant's true values (currents and fluxes
 /// rotated into the controller's frame) and the drive's telemetry.
 pub fn record(t: f64, drive: &Drive, b: &HostBoard) -> Row {
@@ -170,7 +197,7 @@ pub fn record(t: f64, drive: &Drive, b: &HostBoard) -> Row {
     let rot = |x: [f64; 2]| [x[0] * c + x[1] * s, -x[0] * s + x[1] * c];
     let i = b.plant.currents();
     let i_dq = rot(i.i_s);
-    let psi = rot(b.plant.fluxes().psi_r);
+    let psi = rot(model_rotor_flux(drive, b));
     Row {
         t,
         speed_ref: drive.speed_reference().omega as f64,

@@ -16,6 +16,7 @@
 /// with the PIL image.
 pub use closed_loop::board;
 pub mod board_profile;
+pub mod commission;
 pub mod compare;
 pub mod faults;
 pub mod metrics;

@@ -83,6 +83,19 @@ enum Cmd {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Commission the scenario's motor from its [nameplate]: identify it,
+    /// design the drive, write commission.json, motor.toml, drive.toml and
+    /// the stages' figures.
+    Commission {
+        /// Scenario name or path (the plant, the board, a [nameplate]).
+        scenario: String,
+        /// Output folder (default: out/<name>-commission).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a key (repeatable): --set commission.inject=open-phase-b.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
     /// Run a parameter grid or a Monte Carlo sweep in parallel.
     Sweep {
         /// The sweep file.
@@ -212,6 +225,39 @@ fn real_main() -> Result<(), Failure> {
             Ok(host_sim::virtual_board::run_cli(
                 &sc, &listen, pty, speed_up,
             )?)
+        }
+        Cmd::Commission { scenario, out, set } => {
+            let sc = match Scenario::load(&scenario, &parse_sets(&set)?) {
+                Ok(sc) => sc,
+                Err(e) if e.key.starts_with("nameplate") => {
+                    return Err(Failure::Input(format!(
+                        "commissioning stopped at stage nameplate: {e}; nothing written"
+                    )));
+                }
+                Err(e) => return Err(e.into()),
+            };
+            let dir = out.unwrap_or_else(|| {
+                host_sim::default_out(&format!("{}-commission", sc.meta.name))
+            });
+            let t0 = Instant::now();
+            let (run, rep) = host_sim::commission::run_and_write(&sc, &dir).map_err(|e| {
+                Failure::Input(format!("{e}; nothing written"))
+            })?;
+            print!("{}", rep.table());
+            println!(
+                "{} s simulated in {:.1} s; wrote {}",
+                run.seconds,
+                t0.elapsed().as_secs_f64(),
+                dir.display()
+            );
+            match run.outcome {
+                Ok(_) => Ok(()),
+                Err(e) => Err(Failure::Run(format!(
+                    "commissioning stopped: {e}; the inverter is off (mode {:?}), \
+                     nothing saved (no motor.toml, no drive.toml)",
+                    run.final_mode
+                ))),
+            }
         }
         Cmd::Sweep { file, out, threads } => {
             if let Some(n) = threads {

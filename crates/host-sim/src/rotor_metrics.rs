@@ -71,14 +71,29 @@ pub struct RotorMetrics {
     pub flux_after_loaded_second: Option<FluxWindow>,
 }
 
-/// The plant's R_r at `t` (Ω): the last event at or before `t`.
+/// The plant's R_r at `t` (Ω): the last event at or before `t`. For a
+/// controller in the inverse-Γ form (its `l_m` equal to its `l_r`, as
+/// commissioning identifies it) the inverse-Γ R_R = (L_m/L_r)²·R_r, with the
+/// plant's unsaturated L_m (its saturated secant at the rated flux when it
+/// has a curve: the operating point the drive's estimate is for).
 pub fn plant_r_r(sc: &Scenario, t: f64) -> f64 {
-    sc.case
+    let m = sc
+        .case
         .events
         .iter()
         .rev()
         .find(|e| e.at <= t)
-        .map_or(sc.case.plant.machine.r_r, |e| e.machine.r_r)
+        .map_or(sc.case.plant.machine, |e| e.machine);
+    let c = &sc.case.drive.motor;
+    let l_lr = m.l_r - m.l_m;
+    if c.l_m != c.l_r || l_lr <= 0.0 {
+        return m.r_r;
+    }
+    let l_m = match m.saturation {
+        Some(sat) => sat.secant(m.l_m, f64::from(c.psi_r_ref)),
+        None => m.l_m,
+    };
+    (l_m / (l_m + l_lr)).powi(2) * m.r_r
 }
 
 /// The flux from `from` (s) to the end of `rows`, against ψ_r* (Wb).

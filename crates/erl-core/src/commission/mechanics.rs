@@ -216,8 +216,10 @@ impl Mechanics {
                     (s.omega[1], s.omega[0])
                 };
                 let sign = if up { 1.0 } else { -1.0 };
-                self.reference += sign * self.accel * s.t_s;
-                omega_dot = sign * self.accel;
+                if (sign * (self.reference - to)) < 0.0 {
+                    self.reference += sign * self.accel * s.t_s;
+                    omega_dot = sign * self.accel;
+                }
                 // The middle 60 % of the band, by the measured speed.
                 let x = (omega - from) / (to - from);
                 if (0.2..=0.8).contains(&x) {
@@ -227,9 +229,16 @@ impl Mechanics {
                     r.torque += f64::from(t_e);
                     r.n += 1.0;
                 }
+                // The ramp ends when the speed, not only the reference, is
+                // through the band: a ramp steeper than the torque limit
+                // allows leaves the speed behind its reference, and is
+                // measured where the speed really is.
                 if (sign * (self.reference - to)) >= 0.0 {
                     self.reference = to;
-                    self.end_of_ramp(up)?;
+                    omega_dot = 0.0;
+                    if x > 0.8 {
+                        self.end_of_ramp(up)?;
+                    }
                 }
             }
             Phase::Stop => {

@@ -25,6 +25,7 @@
 pub mod encoder;
 pub mod fit;
 pub mod mechanics;
+pub mod sequence;
 pub mod standstill;
 
 use core::fmt;

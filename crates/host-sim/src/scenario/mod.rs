@@ -123,6 +123,8 @@ pub struct RunMeta {
     pub grid: GridSection,
     /// The validated `[nameplate]`, if the file has one.
     pub nameplate: Option<nameplate::Nameplate>,
+    /// The `[commission]` options (defaults when absent).
+    pub commission: schema::CommissionSection,
 }
 
 /// A scenario that has been read, validated and resolved completely.

@@ -102,6 +102,7 @@ pub(super) fn resolve(
         variants: f.variants.clone(),
         grid: f.grid,
         nameplate,
+        commission: f.commission.clone().unwrap_or_default(),
     };
     Ok((case, meta))
 }

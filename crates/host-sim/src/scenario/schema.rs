@@ -69,6 +69,46 @@ pub struct ScenarioFile {
     /// The motor's nameplate (read by commissioning; `run` ignores it).
     #[serde(default)]
     pub nameplate: Option<super::nameplate::NameplateSection>,
+    /// How `commission` runs (`run` ignores it).
+    #[serde(default)]
+    pub commission: Option<CommissionSection>,
+}
+
+/// `[commission]`: the commissioning run's options.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CommissionSection {
+    /// The board's continuous current limit (A, peak); default
+    /// `controller.limits.i_phase_max`/1.5.
+    pub i_max: Option<f64>,
+    /// DC levels of the standstill stage, 4..=9 (default 6).
+    pub levels: Option<u32>,
+    /// The longest the whole sequence may run (s, simulated; default 600).
+    pub max_time: Option<f64>,
+    /// A failure to inject (testing the stops): `disconnected`,
+    /// `open-phase-a`, `open-phase-b`, `open-phase-c`, `locked-shaft`,
+    /// `reversed-encoder`, `encoder-cut`.
+    pub inject: Option<Inject>,
+}
+
+/// A failure `commission` injects.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum Inject {
+    /// No motor on the terminals.
+    Disconnected,
+    /// Phase a open.
+    OpenPhaseA,
+    /// Phase b open.
+    OpenPhaseB,
+    /// Phase c open.
+    OpenPhaseC,
+    /// The shaft cannot turn.
+    LockedShaft,
+    /// The encoder's A and B swapped.
+    ReversedEncoder,
+    /// The encoder's lines cut (no counts).
+    EncoderCut,
 }
 
 fn default_kind() -> Kind {
