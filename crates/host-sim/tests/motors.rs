@@ -11,15 +11,62 @@ use host_sim::scenario::Scenario;
 use im_plant::plant::{Excitation, LoadTorque, Plant, PlantParams};
 use im_plant::steady_state::EquivalentCircuit;
 
-/// Each shipped motor with its published magnetizing inductance (H) and, if
-/// the source gives it, its rated current (A RMS).
-const MOTORS: [(&str, f64, Option<f64>); 5] = [
-    ("krause-3hp", 26.13 / (TAU * 60.0), None),
-    ("krause-50hp", 13.08 / (TAU * 60.0), None),
+/// A shipped motor.
+struct Motor {
+    name: &'static str,
+    /// The published magnetizing inductance (H).
+    l_m: f64,
+    /// The rated current (A RMS), if the source gives it.
+    current: Option<f64>,
+    /// Whether the circuit is checked against the nameplate's rated point
+    /// (slip and current at the rated power, and the V/f start's slip and
+    /// current); if not, [`rated_point_not_reproduced`] and the V/f test assert
+    /// what is true of the circuit instead.
+    rated_point_checked: bool,
+}
+
+const MOTORS: [Motor; 6] = [
+    Motor {
+        name: "krause-3hp",
+        l_m: 26.13 / (TAU * 60.0),
+        current: None,
+        rated_point_checked: true,
+    },
+    Motor {
+        name: "krause-50hp",
+        l_m: 13.08 / (TAU * 60.0),
+        current: None,
+        rated_point_checked: true,
+    },
     // Γ model: the inverse-Γ L_M = 0.224 H of the unsaturated examples.
-    ("qu-2k2", 0.224, Some(5.0)),
-    ("mathworks-4kw", 0.1722, None),
-    ("paper-3kw", 0.16, Some(6.9)),
+    Motor {
+        name: "qu-2k2",
+        l_m: 0.224,
+        current: Some(5.0),
+        rated_point_checked: true,
+    },
+    Motor {
+        name: "mathworks-4kw",
+        l_m: 0.1722,
+        current: None,
+        rated_point_checked: true,
+    },
+    Motor {
+        name: "paper-3kw",
+        l_m: 0.16,
+        current: Some(6.9),
+        rated_point_checked: true,
+    },
+    // Not checked: a vendor-identified circuit (Microchip's demo values)
+    // that does not reproduce its nameplate's rated slip: at 1/3 hp it runs
+    // at about half the nameplate's slip and 1.0 A of the 1.4 A. The
+    // published values are kept as published.
+    Motor {
+        name: "leeson-1-3hp",
+        l_m: 0.439,
+        current: Some(1.4),
+        rated_point_checked: false,
+    },
 ];
 
 fn motor_dir() -> PathBuf {
@@ -68,7 +115,8 @@ fn pathdiff(target: &std::path::Path, base: &std::path::Path) -> PathBuf {
 
 #[test]
 fn every_motor_parses_and_its_nameplate_is_consistent() {
-    for (name, l_m_published, i_published) in MOTORS {
+    for motor in &MOTORS {
+        let (name, l_m_published) = (motor.name, motor.l_m);
         let sc = load(name);
         let np = sc.meta.nameplate.expect("a nameplate");
         let m = sc.case.plant.machine;
@@ -78,7 +126,7 @@ fn every_motor_parses_and_its_nameplate_is_consistent() {
             "{name}: P ≤ √3·V·I"
         );
         assert!(m.saturation.is_some(), "{name}: saturated");
-        if let Some(i) = i_published {
+        if let Some(i) = motor.current {
             assert_eq!(np.current, i, "{name}: the published current");
         }
         // The no-load point at rated voltage: the secant L_m there is the
@@ -118,17 +166,60 @@ fn every_motor_parses_and_its_nameplate_is_consistent() {
             op.i_s / 2f64.sqrt(),
             np.current
         );
-        assert!(
-            ((op.slip - np.slip) / np.slip).abs() < 0.25,
-            "{name}: rated slip {} vs {}",
-            op.slip,
-            np.slip
-        );
-        assert!(
-            ((op.i_s / 2f64.sqrt() - np.current) / np.current).abs() < 0.1,
-            "{name}: rated current"
-        );
+        let slip_near = ((op.slip - np.slip) / np.slip).abs() < 0.25;
+        let current_near = ((op.i_s / 2f64.sqrt() - np.current) / np.current).abs() < 0.1;
+        if motor.rated_point_checked {
+            assert!(slip_near, "{name}: rated slip {} vs {}", op.slip, np.slip);
+            assert!(current_near, "{name}: rated current");
+        } else {
+            // The flag is needed: the rated point is not reproduced.
+            assert!(
+                !(slip_near && current_near),
+                "{name}: the circuit reproduces its rated point; check it"
+            );
+            rated_point_not_reproduced(name, &ec, &np, v, w, &op);
+        }
     }
+}
+
+/// What is true of a circuit that does not reproduce its nameplate's rated
+/// point (a stiffer circuit than the nameplate): it delivers the rated
+/// power below the nameplate's slip, and more than the rated power at it,
+/// at less than the nameplate's current; at the nameplate's slip it is
+/// still below breakdown, so the nameplate's point is on its stable branch.
+fn rated_point_not_reproduced(
+    name: &str,
+    ec: &EquivalentCircuit,
+    np: &host_sim::scenario::nameplate::Nameplate,
+    v: f64,
+    w: f64,
+    op: &im_plant::steady_state::OperatingPoint,
+) {
+    let at_s_n = ec.at_slip(v, w, np.slip);
+    let p_at_s_n = at_s_n.torque * at_s_n.omega_m;
+    let bd = ec.breakdown(v, w);
+    eprintln!(
+        "  at the nameplate's slip: {p_at_s_n:.0} W, {:.2} A RMS; breakdown at slip {:.3}, {:.0} W",
+        at_s_n.i_s / 2f64.sqrt(),
+        bd.slip,
+        bd.torque * bd.omega_m
+    );
+    assert!(
+        op.slip < np.slip,
+        "{name}: rated power below the nameplate's slip"
+    );
+    assert!(
+        p_at_s_n > np.power,
+        "{name}: more than the rated power at the nameplate's slip"
+    );
+    assert!(
+        op.i_s / 2f64.sqrt() < np.current,
+        "{name}: less than the nameplate's current at rated power"
+    );
+    assert!(
+        np.slip < bd.slip,
+        "{name}: the nameplate's slip below breakdown"
+    );
 }
 
 /// An open-loop V/f start with an IR boost against a fan load that is
@@ -184,7 +275,8 @@ fn vf_start(plant: PlantParams, np: &host_sim::scenario::nameplate::Nameplate) -
 
 #[test]
 fn every_motor_starts_on_v_f_to_near_its_rated_speed() {
-    for (name, _, _) in MOTORS {
+    for motor in &MOTORS {
+        let name = motor.name;
         let sc = load(name);
         let np = sc.meta.nameplate.unwrap();
         let (omega, i_max, i_end) = vf_start(sc.case.plant, &np);
@@ -196,16 +288,51 @@ fn every_motor_starts_on_v_f_to_near_its_rated_speed() {
             np.slip,
             np.current * 2f64.sqrt()
         );
-        assert!(
-            (slip - np.slip).abs() < 0.3 * np.slip,
-            "{name}: slip {slip} vs {}",
-            np.slip
-        );
         let i_n = np.current * 2f64.sqrt();
-        assert!(
-            (i_end - i_n).abs() < 0.15 * i_n,
-            "{name}: current at rated load"
-        );
+        if motor.rated_point_checked {
+            assert!(
+                (slip - np.slip).abs() < 0.3 * np.slip,
+                "{name}: slip {slip} vs {}",
+                np.slip
+            );
+            assert!(
+                (i_end - i_n).abs() < 0.15 * i_n,
+                "{name}: current at rated load"
+            );
+        } else {
+            // The start ends where the circuit's steady state with the same
+            // fan load and friction is: below the nameplate's slip and
+            // current, as the circuit is.
+            let f_v = match sc.case.plant.mechanics {
+                im_plant::Mechanics::Free(m) => m.f_v,
+                im_plant::Mechanics::FixedSpeed => unreachable!(),
+            };
+            let k2 = np.torque() / (np.omega() * np.omega());
+            let ss = EquivalentCircuit::new(sc.case.plant.machine)
+                .operating_point(np.phase_peak_voltage(), TAU * np.frequency, |om| {
+                    k2 * om * om + f_v * om
+                })
+                .expect("below breakdown");
+            eprintln!(
+                "  the circuit with that load: slip {:.4}, {:.3} A peak (start: {:+.3} %, {:+.3} %)",
+                ss.slip,
+                ss.i_s,
+                100.0 * (slip / ss.slip - 1.0),
+                100.0 * (i_end / ss.i_s - 1.0)
+            );
+            assert!(
+                ((slip - ss.slip) / ss.slip).abs() < 0.005,
+                "{name}: slip {slip} vs the circuit's {}",
+                ss.slip
+            );
+            assert!(
+                ((i_end - ss.i_s) / ss.i_s).abs() < 0.005,
+                "{name}: current {i_end} vs the circuit's {}",
+                ss.i_s
+            );
+            assert!(slip < np.slip, "{name}: below the nameplate's slip");
+            assert!(i_end < i_n, "{name}: below the nameplate's current");
+        }
         assert!(i_max < 3.0 * i_n, "{name}: a smooth start");
     }
 }
