@@ -236,13 +236,11 @@ fn real_main() -> Result<(), Failure> {
                 }
                 Err(e) => return Err(e.into()),
             };
-            let dir = out.unwrap_or_else(|| {
-                host_sim::default_out(&format!("{}-commission", sc.meta.name))
-            });
+            let dir = out
+                .unwrap_or_else(|| host_sim::default_out(&format!("{}-commission", sc.meta.name)));
             let t0 = Instant::now();
-            let (run, rep) = host_sim::commission::run_and_write(&sc, &dir).map_err(|e| {
-                Failure::Input(format!("{e}; nothing written"))
-            })?;
+            let (run, rep) = host_sim::commission::run_and_write(&sc, &dir)
+                .map_err(|e| Failure::Input(format!("{e}; nothing written")))?;
             print!("{}", rep.table());
             println!(
                 "{} s simulated in {:.1} s; wrote {}",

@@ -55,7 +55,11 @@ fn commission_and_run(motor: &str, t_rated: f64, omega_rated: f64, r_r_bound: f6
     ] {
         let (id, e) = value(&rep, name);
         let e = e.unwrap();
-        assert!(e.abs() <= bound, "{motor} {name}: {id} is {:+.2} %", 100.0 * e);
+        assert!(
+            e.abs() <= bound,
+            "{motor} {name}: {id} is {:+.2} %",
+            100.0 * e
+        );
     }
     assert_eq!(value(&rep, "encoder_direction").0, 1.0);
     let (counts, e) = value(&rep, "encoder_counts");
@@ -99,7 +103,10 @@ fn commission_and_run(motor: &str, t_rated: f64, omega_rated: f64, r_r_bound: f6
     let designed = &run.outcome.as_ref().unwrap().design.settings;
     let s = &drive.case.drive;
     assert_eq!(s.motor.r_r, designed.motor.r_r);
-    assert_eq!(s.speed, designed.speed, "drive.toml runs the designed speed gains");
+    assert_eq!(
+        s.speed, designed.speed,
+        "drive.toml runs the designed speed gains"
+    );
     assert_eq!(s.position, designed.position);
     assert_eq!(s.current_speed, designed.current_speed);
     assert_eq!(s.inverter_compensation, designed.inverter_compensation);
@@ -121,7 +128,9 @@ fn commission_and_run(motor: &str, t_rated: f64, omega_rated: f64, r_r_bound: f6
         );
     }
     assert_eq!(m.load_steps.len(), 1, "the load step is measured");
-    let rec = m.load_steps[0].recovery_time.expect("the load dip recovers");
+    let rec = m.load_steps[0]
+        .recovery_time
+        .expect("the load dip recovers");
     assert!(rec <= 0.1, "{motor}: load dip recovered in {rec} s");
     assert!(
         m.flux.max_error_pct.abs() <= 3.0,
@@ -151,7 +160,11 @@ fn commission_and_run(motor: &str, t_rated: f64, omega_rated: f64, r_r_bound: f6
     assert!(m.fault.is_none(), "{:?}", m.fault);
     let deg = std::f64::consts::PI / 180.0;
     for st in m.steps.iter().filter(|s| s.from != s.to) {
-        assert!(st.overshoot <= deg, "{motor}: overshoot {} rad", st.overshoot);
+        assert!(
+            st.overshoot <= deg,
+            "{motor}: overshoot {} rad",
+            st.overshoot
+        );
         assert!(
             st.steady_state_error <= 0.5 * deg,
             "{motor}: final error {} rad",
@@ -180,13 +193,23 @@ fn stops(inject: &str, stage: Stage) {
     .unwrap();
     let dir = out_dir(inject);
     let (run, rep) = commission::run_and_write(&sc, &dir).unwrap();
-    let e = run.outcome.err().unwrap_or_else(|| panic!("{inject} did not stop"));
+    let e = run
+        .outcome
+        .err()
+        .unwrap_or_else(|| panic!("{inject} did not stop"));
     assert_eq!(e.stage(), stage, "{inject}: {e}");
-    assert!(matches!(run.final_mode, Mode::Idle | Mode::Fault), "{inject}");
+    assert!(
+        matches!(run.final_mode, Mode::Idle | Mode::Fault),
+        "{inject}"
+    );
     assert_eq!(rep.stopped_at, Some(stage.name()));
     assert!(!dir.join("drive.toml").exists() && !dir.join("motor.toml").exists());
     assert!(dir.join("commission.json").is_file());
-    assert!(run.seconds < 30.0, "{inject}: stopped after {} s", run.seconds);
+    assert!(
+        run.seconds < 30.0,
+        "{inject}: stopped after {} s",
+        run.seconds
+    );
 }
 
 #[test]
@@ -215,8 +238,9 @@ fn a_nameplate_whose_pole_pairs_contradict_its_speed_is_refused() {
     .unwrap_err();
     assert_eq!(e.key, "nameplate.speed", "{e}");
     // The sequence's own check, for a caller that builds it directly.
-    let mut s = commission::settings_of(&Scenario::load(&scenario_path("krause-3hp"), &[]).unwrap())
-        .unwrap();
+    let mut s =
+        commission::settings_of(&Scenario::load(&scenario_path("krause-3hp"), &[]).unwrap())
+            .unwrap();
     s.nameplate.speed = 1000.0;
     let e = erl_core::commission::sequence::Sequence::new(s).unwrap_err();
     assert_eq!(e.stage(), Stage::Nameplate, "{e}");

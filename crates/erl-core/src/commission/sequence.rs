@@ -92,9 +92,9 @@ impl SequenceError {
     pub fn stage(&self) -> Stage {
         match self {
             Self::Stage(e) => e.stage,
-            Self::Fault { stage, .. } | Self::Refused { stage, .. } | Self::Design { stage, .. } => {
-                *stage
-            }
+            Self::Fault { stage, .. }
+            | Self::Refused { stage, .. }
+            | Self::Design { stage, .. } => *stage,
         }
     }
 }
@@ -107,7 +107,11 @@ impl fmt::Display for SequenceError {
                 write!(f, "{}: protection tripped: {:?}", stage.name(), fault.kind)
             }
             Self::Refused { stage, error } => {
-                write!(f, "{}: the drive refused the stage: {error:?}", stage.name())
+                write!(
+                    f,
+                    "{}: the drive refused the stage: {error:?}",
+                    stage.name()
+                )
             }
             Self::Design { stage, error } => write!(f, "{}: {error}", stage.name()),
         }
@@ -406,8 +410,7 @@ impl Sequence {
                     // decide on a second pass or the final design.
                     let ratio = r.j / j_design;
                     if pass == 1
-                        && !(1.0 / INERTIA_REDESIGN_RATIO..=INERTIA_REDESIGN_RATIO)
-                            .contains(&ratio)
+                        && !(1.0 / INERTIA_REDESIGN_RATIO..=INERTIA_REDESIGN_RATIO).contains(&ratio)
                     {
                         let motor = self.motor(&standstill, &rated_flux, r.j, r.f_v);
                         let run = self.start_mechanics(drive, &motor, &standstill)?;
@@ -437,7 +440,10 @@ impl Sequence {
                     return Ok(None);
                 }
                 let tel = drive.telemetry();
-                match run.step(tel.omega, tel.t_e_est).map_err(SequenceError::Stage)? {
+                match run
+                    .step(tel.omega, tel.t_e_est)
+                    .map_err(SequenceError::Stage)?
+                {
                     MechanicsOutput::Reference(r) => {
                         drive
                             .set_speed_reference(r)
@@ -471,7 +477,13 @@ impl Sequence {
     fn plausible(&self, r: &StandstillResult) -> Result<(), SequenceError> {
         let z = self.rated.v_phase / self.rated.i_peak;
         let within = |x: f32, lo: f32, hi: f32| x.is_finite() && x > lo * z && x < hi * z;
-        let bad = |stage, v| Err(SequenceError::Stage(IdError::new(stage, Reason::Implausible, v)));
+        let bad = |stage, v| {
+            Err(SequenceError::Stage(IdError::new(
+                stage,
+                Reason::Implausible,
+                v,
+            )))
+        };
         if !within(r.r_s, 0.001, 0.3) {
             return bad(Stage::DcLevels, r.r_s);
         }
@@ -562,12 +574,10 @@ impl Sequence {
             stage,
             error: DesignError::Settings(e),
         })?;
-        drive
-            .reconfigure(cfg)
-            .map_err(|_| SequenceError::Refused {
-                stage,
-                error: CommandError::NotIdle,
-            })
+        drive.reconfigure(cfg).map_err(|_| SequenceError::Refused {
+            stage,
+            error: CommandError::NotIdle,
+        })
     }
 
     fn finish(

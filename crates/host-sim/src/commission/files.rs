@@ -180,17 +180,26 @@ fn figures(sc: &Scenario, run: &Run, dir: &Path) -> Result<(), String> {
     let name = &sc.meta.name;
     let st = stage_rows(run, &[Stage::DcLevels, Stage::Inductance]);
     if !st.is_empty() {
-        let i = |k: usize, l: &str| line(l, k, st.iter().map(|s| (s.t, s.i_abc[k].into())).collect());
+        let i =
+            |k: usize, l: &str| line(l, k, st.iter().map(|s| (s.t, s.i_abc[k].into())).collect());
         render(
             &dir.join("standstill.png"),
             &format!("{name}: standstill, DC levels along phase a and the injection"),
             "t (s)",
             &[
-                panel("measured phase currents", "A", vec![i(0, "i_a"), i(1, "i_b"), i(2, "i_c")]),
+                panel(
+                    "measured phase currents",
+                    "A",
+                    vec![i(0, "i_a"), i(1, "i_b"), i(2, "i_c")],
+                ),
                 panel(
                     "phase a voltage (from the duties)",
                     "V",
-                    vec![line("v_a", 0, st.iter().map(|s| (s.t, s.v_a.into())).collect())],
+                    vec![line(
+                        "v_a",
+                        0,
+                        st.iter().map(|s| (s.t, s.v_a.into())).collect(),
+                    )],
                 ),
             ],
         )?;
@@ -210,14 +219,24 @@ fn figures(sc: &Scenario, run: &Run, dir: &Path) -> Result<(), String> {
                     "rad/s",
                     vec![
                         line("plant", 0, en.iter().map(|s| (s.t, s.speed)).collect()),
-                        line("from the encoder", 1, en.iter().map(|s| (s.t, s.omega_est.into())).collect()),
+                        line(
+                            "from the encoder",
+                            1,
+                            en.iter().map(|s| (s.t, s.omega_est.into())).collect(),
+                        ),
                     ],
                 ),
                 panel(
                     "measured phase currents",
                     "A",
                     (0..3)
-                        .map(|k| line(["i_a", "i_b", "i_c"][k], k, en.iter().map(|s| (s.t, s.i_abc[k].into())).collect()))
+                        .map(|k| {
+                            line(
+                                ["i_a", "i_b", "i_c"][k],
+                                k,
+                                en.iter().map(|s| (s.t, s.i_abc[k].into())).collect(),
+                            )
+                        })
                         .collect(),
                 ),
             ],
@@ -234,14 +253,22 @@ fn figures(sc: &Scenario, run: &Run, dir: &Path) -> Result<(), String> {
                     "speed",
                     "rad/s",
                     vec![
-                        line("reference", 6, me.iter().map(|s| (s.t, s.speed_ref.into())).collect()),
+                        line(
+                            "reference",
+                            6,
+                            me.iter().map(|s| (s.t, s.speed_ref.into())).collect(),
+                        ),
                         line("plant", 0, me.iter().map(|s| (s.t, s.speed)).collect()),
                     ],
                 ),
                 panel(
                     "torque estimate",
                     "N·m",
-                    vec![line("T_e", 1, me.iter().map(|s| (s.t, s.t_e_est.into())).collect())],
+                    vec![line(
+                        "T_e",
+                        1,
+                        me.iter().map(|s| (s.t, s.t_e_est.into())).collect(),
+                    )],
                 ),
             ],
         )?;

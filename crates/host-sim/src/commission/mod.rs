@@ -204,15 +204,9 @@ pub fn run(sc: &Scenario) -> Result<Run, Refusal> {
         match seq.poll(&mut drive) {
             Progress::Running(_) => {}
             Progress::Done(c) => {
-                if std::env::var_os("COMMISSION_DEBUG").is_some() {
-                    eprintln!("{:?}", c.standstill);
-                }
                 outcome = Some(Ok(c));
             }
             Progress::Failed(e) => outcome = Some(Err(e)),
-        }
-        if std::env::var_os("COMMISSION_DEBUG").is_some() && k % 500 == 0 {
-            eprintln!("{t:.2} {:?} {:?} {:?} ref {:.2} w {:.2} te {:.2}", drive.mode(), seq.stage(), drive.fault(), drive.speed_reference().omega, drive.telemetry().omega, drive.telemetry().t_e_est);
         }
         let m = read_measurements(&mut b, now);
         let out = closed_loop::run::step(&mut drive, &m);

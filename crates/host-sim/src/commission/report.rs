@@ -93,9 +93,7 @@ impl Truth {
         let m = sc.case.plant.machine;
         let v = n.phase_peak_voltage();
         let omega = std::f64::consts::TAU * n.frequency;
-        let l_m = EquivalentCircuit::new(m)
-            .at_slip(v, omega, 1e-9)
-            .l_m;
+        let l_m = EquivalentCircuit::new(m).at_slip(v, omega, 1e-9).l_m;
         let (l_ls, l_lr) = (m.l_s - m.l_m, m.l_r - m.l_m);
         let l_r = l_lr + l_m;
         let (j, f_v) = match sc.case.plant.mechanics {
@@ -146,7 +144,12 @@ impl Report {
                     param("r_R", "Ω", s.r_r.into(), t.map(|t| t.r_rr)),
                     param("l_M", "H", c.rated_flux.l_m.into(), t.map(|t| t.l_mm)),
                     param("j", "kg·m²", c.mechanics.j.into(), t.and_then(|t| t.j)),
-                    param("f_v", "N·m·s/rad", c.mechanics.f_v.into(), t.and_then(|t| t.f_v)),
+                    param(
+                        "f_v",
+                        "N·m·s/rad",
+                        c.mechanics.f_v.into(),
+                        t.and_then(|t| t.f_v),
+                    ),
                     param(
                         "encoder_counts",
                         "1/rev",
