@@ -216,5 +216,6 @@ fn a_saturated_2_2_kw_motor_at_standstill() {
     eprintln!("true: L_m {l_m} L_M {l_mm} R_R {r_rr} psi_m {}", p.psi_m);
     assert!(rel(r.r_s, 3.7).abs() < 0.03, "r_s {}", r.r_s);
     assert!(rel(rf.l_m, l_mm).abs() < 0.05, "l_M {} vs {l_mm}", rf.l_m);
-    assert!(rel(r.r_r, r_rr).abs() < 0.05, "r_R {} vs {r_rr}", r.r_r);
+    // R_R at the rated flux: the chords referred through the T model.
+    assert!(rel(rf.r_r, r_rr).abs() < 0.05, "r_R {} vs {r_rr}", rf.r_r);
 }

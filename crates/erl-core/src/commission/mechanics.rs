@@ -325,3 +325,25 @@ impl Mechanics {
         Ok(())
     }
 }
+
+/// The electromagnetic torque (N·m) from the air-gap power: the realized
+/// voltage `u` (V) and current `i` (A) in the frame turning at `omega_s`
+/// (rad/s, electrical), T_e = (3/2)·n_p·(u·i − R_s·|i|²)/ω_s. It needs only
+/// R_s, not the flux model: a flux estimate x % off scales K_t·i_sq and the
+/// inertia with it, while this estimate's errors (the voltage's delay in
+/// the turning frame, the inverter's residual error) are the same on the
+/// ramp up and the ramp down at the same speed and cancel in
+/// J = ΔT/Δa. `None` below 1 rad/s of frame speed.
+pub fn airgap_torque(
+    u: crate::transforms::Dq,
+    i: crate::transforms::Dq,
+    omega_s: f32,
+    r_s: f32,
+    n_p: u32,
+) -> Option<f32> {
+    if !(math::abs(omega_s) >= 1.0) {
+        return None;
+    }
+    let p = u.d * i.d + u.q * i.q - r_s * (i.d * i.d + i.q * i.q);
+    Some(1.5 * n_p as f32 * p / omega_s)
+}

@@ -22,6 +22,7 @@
 //! sees and stops with an [`IdError`] naming the stage and the reason; the
 //! drive's protection stays active throughout.
 
+mod curve;
 pub mod encoder;
 pub mod fit;
 pub mod mechanics;
@@ -141,6 +142,13 @@ pub struct RatedFlux {
     pub i_m: f32,
     /// The secant inductance L_M = ψ_M/i_M there (H).
     pub l_m: f32,
+    /// R_R = k²·R_r there (Ω): the standstill's T-model R_r with the secant
+    /// k = L_m/L_r of this point (rotor leakage L_σ/2), the value the slip
+    /// (7) needs at rated flux.
+    pub r_r: f32,
+    /// L_σ = σL_s there (H): the T model with the standstill's equal
+    /// leakages and the secant L_m of this point.
+    pub l_sigma: f32,
 }
 
 /// The no-load point at the rated phase voltage `v_peak` (V, peak) and
@@ -174,10 +182,15 @@ pub fn rated_flux(
             let m = 0.5 * (lo + hi);
             let psi = prev_psi + m * (psi1 - prev_psi);
             let i = prev_i + m * (i1 - prev_i);
+            let l_m = psi / i;
+            let l_l = f64::from(r.l_leak);
+            let k = curve::rotor_ratio(l_m, l_l);
             return Ok(RatedFlux {
                 psi_m: psi as f32,
                 i_m: i as f32,
-                l_m: (psi / i) as f32,
+                l_m: l_m as f32,
+                r_r: (k * k * f64::from(r.r_rotor)) as f32,
+                l_sigma: curve::transient_inductance(l_l, l_m) as f32,
             });
         }
         prev_i = i1;

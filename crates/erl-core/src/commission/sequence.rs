@@ -10,7 +10,7 @@
 //! 1. the nameplate: its pole pairs from the rated frequency and speed;
 //! 2. standstill ([`Stage::DcLevels`], [`Stage::Inductance`]): R_s, the
 //!    inverter's error, the magnetizing curve, R_R, L_σ; the rated-flux
-//!    point on the curve ([`rated_flux`]) gives L_M;
+//!    point on the curve ([`rated_flux`]) gives L_M and R_R there;
 //! 3. the encoder ([`Stage::Encoder`]), shaft free, the field turned at a
 //!    tenth of the rated frequency with the identified magnetizing current;
 //! 4. the mechanics ([`Stage::Mechanics`]): the drive designed from the
@@ -440,10 +440,11 @@ impl Sequence {
                     return Ok(None);
                 }
                 let tel = drive.telemetry();
-                match run
-                    .step(tel.omega, tel.t_e_est)
-                    .map_err(SequenceError::Stage)?
-                {
+                let m = &drive.config().settings().motor;
+                let t_e =
+                    super::mechanics::airgap_torque(tel.u_dq, tel.i_dq, tel.omega_s, m.r_s, m.n_p)
+                        .unwrap_or(tel.t_e_est);
+                match run.step(tel.omega, t_e).map_err(SequenceError::Stage)? {
                     MechanicsOutput::Reference(r) => {
                         drive
                             .set_speed_reference(r)
@@ -500,8 +501,8 @@ impl Sequence {
     fn motor(&self, r: &StandstillResult, f: &RatedFlux, j: f32, f_v: f32) -> MotorParams {
         MotorParams {
             r_s: r.r_s,
-            r_r: r.r_r,
-            l_s: r.l_sigma + f.l_m,
+            r_r: f.r_r,
+            l_s: f.l_sigma + f.l_m,
             l_r: f.l_m,
             l_m: f.l_m,
             n_p: self.rated.n_p,

@@ -40,6 +40,7 @@
 //! ω²L_M²), is removed once R_R and L_M are known. The current never changes
 //! sign, so the inverter's error stays constant and has no component at f_h.
 
+use super::curve::Curve;
 use super::fit::{LineFit, LockIn, divide};
 use super::{IdError, Reason, Stage};
 use crate::error::{ParamError, positive, require};
@@ -260,6 +261,9 @@ pub struct Standstill {
     levels: [Level; LEVELS_MAX],
     hf_v: f32,
     hf_bias: f32,
+    /// The PI's integral gain per step (V/A): the plan's guess, then from
+    /// the resistance the first level shows.
+    ki_t_s: f32,
     hf_i: LockIn,
     hf_u: LockIn,
     hf_k: u32,
@@ -276,13 +280,22 @@ pub struct StandstillResult {
     pub inverter_error: f32,
     /// RMS residual of the levels about their line (V): the R_s fit's quality.
     pub r_s_residual: f32,
-    /// Transient inductance L_σ = σL_s (H), the rotor branch removed.
+    /// Transient inductance L_σ = σL_s (H) at the injection's bias (the
+    /// small-signal value there), the rotor branch removed.
     pub l_sigma: f32,
     /// Resistance of the injection branch at f_h, R_s + R_R (Ω).
     pub r_hf: f32,
     /// Rotor resistance R_R of the inverse-Γ model (Ω): the mean over the
     /// chords of the curve above the first.
     pub r_r: f32,
+    /// The T model's R_r (Ω) under the equal-leakage split, from the chords
+    /// each referred by its incremental L_m/L_r: [`super::rated_flux`]
+    /// refers it to the rated flux.
+    pub r_rotor: f32,
+    /// Each leakage L_ls = L_lr (H) of the T model with equal leakages
+    /// whose transient inductance at the injection's bias, where the
+    /// curve's incremental inductance is its own, is `l_sigma`.
+    pub l_leak: f32,
     /// Largest relative deviation of a chord's R_R from the mean.
     pub r_r_spread: f32,
     /// The magnetizing curve: level currents (A).
@@ -323,6 +336,7 @@ impl Standstill {
             levels: [Level::default(); LEVELS_MAX],
             hf_v: 0.0,
             hf_bias: 0.0,
+            ki_t_s: p.ki_t_s,
             hf_i: LockIn::default(),
             hf_u: LockIn::default(),
             hf_k: 0,
@@ -427,6 +441,15 @@ impl Standstill {
                 i: mi,
             };
         }
+        if k == 0 && mi > 0.0 && mv > 0.0 {
+            // The PI's zero on the circuit's own R/L: the first level's
+            // v/i (R_s with the inverter's error, an over-estimate that
+            // only speeds the integral) replaces the guess, so that the
+            // current reaches each level without a slow integral tail,
+            // against which the chords' lags are measured.
+            let omega_c = self.p.kp / self.p.l_guess;
+            self.ki_t_s = omega_c * (mv / mi) as f32 * self.p.s.t_s;
+        }
         let n = self.p.s.levels as usize;
         if k < n {
             self.phase = Phase::Level(k + 1);
@@ -514,8 +537,8 @@ impl Standstill {
                 v.beta * v_max / m,
             )));
         }
-        self.x.alpha += self.p.ki_t_s * e.alpha;
-        self.x.beta += self.p.ki_t_s * e.beta;
+        self.x.alpha += self.ki_t_s * e.alpha;
+        self.x.beta += self.ki_t_s * e.beta;
         Ok(Output::Voltage(v))
     }
 
@@ -551,12 +574,14 @@ impl Standstill {
         // The curve depends on L_σ and the correction of L_σ on the curve:
         // two passes settle both to far below the measurement's accuracy.
         let mut l_sigma = l_raw;
+        let mut l_leak = 0.5 * l_raw;
         let mut curve = Curve::default();
         for _ in 0..3 {
-            curve = self.curve(r_s, l_sigma, t)?;
+            curve = self.curve(r_s, l_sigma, l_leak, t)?;
             let l_inc = curve.l_inc_at(f64::from(math::abs(self.hf_bias)));
             let rr = curve.r_r;
             l_sigma = l_raw - l_inc * rr * rr / (rr * rr + omega_h * omega_h * l_inc * l_inc);
+            l_leak = super::curve::leakage_split(l_sigma, l_inc);
         }
         let mut out = StandstillResult {
             r_s: r_s as f32,
@@ -565,6 +590,8 @@ impl Standstill {
             l_sigma: l_sigma as f32,
             r_hf: r_hf as f32,
             r_r: curve.r_r as f32,
+            r_rotor: curve.r_rotor as f32,
+            l_leak: l_leak as f32,
             r_r_spread: curve.spread as f32,
             curve_i: [0.0; LEVELS_MAX],
             curve_psi: [0.0; LEVELS_MAX],
@@ -580,7 +607,7 @@ impl Standstill {
     }
 
     /// The magnetizing curve and the chords' R_R for given R_s and L_σ.
-    fn curve(&self, r_s: f64, l_sigma: f64, t: f64) -> Result<Curve, IdError> {
+    fn curve(&self, r_s: f64, l_sigma: f64, l_leak: f64, t: f64) -> Result<Curve, IdError> {
         let n = self.p.s.levels as usize;
         let bad = |v: f64| IdError::new(Stage::DcLevels, Reason::Implausible, v as f32);
         let mut c = Curve::default();
@@ -623,9 +650,8 @@ impl Standstill {
                 if !(d_psi_m > 0.0) {
                     return Err(bad(d_psi_m));
                 }
-                let tau = (a_psi - l_sigma * a_i) / d_psi_m - a_i / d_i;
+                c.tau[k] = (a_psi - l_sigma * a_i) / d_psi_m - a_i / d_i;
                 c.i[k] = l.i;
-                c.chord_r_r[k] = if tau > 0.0 { d_psi_m / d_i / tau } else { 0.0 };
             }
             i_prev = l.i;
             g_prev = g;
@@ -646,45 +672,10 @@ impl Standstill {
             psi_s -= d_psi[k];
         }
         c.n = n;
-        // R_R: the chords above the first (which starts at zero current,
-        // inside the inverter's transition).
-        let chords = &c.chord_r_r[1..n];
-        let mean = chords.iter().sum::<f64>() / chords.len() as f64;
-        if !(mean > 0.0) {
-            return Err(bad(mean));
-        }
-        c.r_r = mean;
-        c.spread = chords
-            .iter()
-            .map(|r| ((r - mean) / mean).abs())
-            .fold(0.0, f64::max);
+        // R_R from the chords above the first, each with its effective
+        // inductance on the curve (commission::curve).
+        c.rotor_resistance(l_leak).ok_or(bad(0.0))?;
         Ok(c)
-    }
-}
-
-/// The magnetizing curve in f64, while the results are computed.
-#[derive(Clone, Copy, Debug, Default)]
-struct Curve {
-    i: [f64; LEVELS_MAX],
-    psi: [f64; LEVELS_MAX],
-    chord_r_r: [f64; LEVELS_MAX],
-    n: usize,
-    r_r: f64,
-    spread: f64,
-}
-
-impl Curve {
-    /// The incremental inductance dψ_M/di (H) of the chord around `i` (A).
-    fn l_inc_at(&self, i: f64) -> f64 {
-        let mut prev = (0.0, 0.0);
-        for k in 0..self.n {
-            let p = (self.i[k], self.psi[k]);
-            if i <= p.0 || k + 1 == self.n {
-                return (p.1 - prev.1) / (p.0 - prev.0);
-            }
-            prev = p;
-        }
-        0.0
     }
 }
 

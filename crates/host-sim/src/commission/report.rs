@@ -63,6 +63,21 @@ pub struct Report {
     pub quality: Vec<Quality>,
     /// Simulated time of the sequence (s).
     pub seconds: f64,
+    /// The identified magnetizing curve: level currents (A), main flux
+    /// (Wb), and R_R of the chord ending at each level (Ω; 0 where the
+    /// chord's lag was not positive).
+    pub curve: Option<CurveReport>,
+}
+
+/// The identified curve in `commission.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct CurveReport {
+    /// Level currents (A).
+    pub i: Vec<f32>,
+    /// Main flux ψ_M at each (Wb).
+    pub psi: Vec<f32>,
+    /// R_R of each chord (Ω).
+    pub chord_r_r: Vec<f32>,
 }
 
 /// The plant's true inverse-Γ set at the no-load rated point.
@@ -140,8 +155,13 @@ impl Report {
                 let t = truth.as_ref();
                 parameters = vec![
                     param("r_s", "Ω", s.r_s.into(), t.map(|t| t.r_s)),
-                    param("l_sigma", "H", s.l_sigma.into(), t.map(|t| t.l_sigma)),
-                    param("r_R", "Ω", s.r_r.into(), t.map(|t| t.r_rr)),
+                    param(
+                        "l_sigma",
+                        "H",
+                        c.rated_flux.l_sigma.into(),
+                        t.map(|t| t.l_sigma),
+                    ),
+                    param("r_R", "Ω", c.rated_flux.r_r.into(), t.map(|t| t.r_rr)),
                     param("l_M", "H", c.rated_flux.l_m.into(), t.map(|t| t.l_mm)),
                     param("j", "kg·m²", c.mechanics.j.into(), t.and_then(|t| t.j)),
                     param(
@@ -193,6 +213,14 @@ impl Report {
             parameters,
             quality,
             seconds: run.seconds,
+            curve: run.outcome.as_ref().ok().map(|c| {
+                let s = &c.standstill;
+                CurveReport {
+                    i: s.curve_i[..s.points].to_vec(),
+                    psi: s.curve_psi[..s.points].to_vec(),
+                    chord_r_r: s.chord_r_r[..s.points].to_vec(),
+                }
+            }),
         }
     }
 

@@ -1,0 +1,302 @@
+//! The magnetizing curve while the standstill results are computed, and the
+//! effective inductance of a chord of it.
+//!
+//! # Why a chord needs more than its slope
+//! On the chord from (i₀, ψ₀) to (i₁, ψ₁) the main flux follows
+//! dψ_M/dt = R_R·(i₁ − i_M(ψ_M)) once the current has stepped to i₁. Its
+//! mean rise time (the first moment the stage measures) is
+//!
+//! τ = (1/Δψ)∫(ψ₁ − ψ(t)) dt = (1/(R_R·Δψ))∫_{ψ₀}^{ψ₁} (ψ₁ − ψ)/(i₁ − i_M(ψ)) dψ,
+//!
+//! so R_R = L_eff/τ with the effective inductance
+//! L_eff = (1/Δψ)∫(ψ₁ − ψ)/(i₁ − i_M(ψ)) dψ. On a straight chord L_eff is
+//! the slope Δψ/Δi; where the machine saturates, i_M(ψ) is convex, lies
+//! below the chord, and L_eff is smaller than the slope: the slope alone
+//! over-reads R_R by 7–20 % on the saturated chords of a typical curve.
+//! i_M(ψ) between the measured points is a monotone cubic (Fritsch–Carlson
+//! tangents, which keep it monotone and free of overshoot): no model of the
+//! curve's shape is assumed.
+
+use super::standstill::LEVELS_MAX;
+
+/// A chord whose main-flux change is under this fraction of the largest
+/// chord's carries no usable lag (deep in saturation a flux change of a few
+/// per cent of the curve's, whose first moment a millivolt of residual
+/// error over the level's seconds outweighs): it is left out.
+pub const MIN_CHORD_FLUX: f64 = 0.2;
+
+/// Knots of the curve: the origin and one point per level.
+const KNOTS: usize = LEVELS_MAX + 1;
+
+/// The magnetizing curve in f64, while the results are computed.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Curve {
+    pub i: [f64; LEVELS_MAX],
+    pub psi: [f64; LEVELS_MAX],
+    pub chord_r_r: [f64; LEVELS_MAX],
+    /// Each chord's measured mean lag τ (s) and its slope's inductance
+    /// (H), ending at the level of the same index.
+    pub tau: [f64; LEVELS_MAX],
+    pub n: usize,
+    /// The chords' dynamic R_R, their median (Ω).
+    pub r_r: f64,
+    /// The T model's R_r (Ω) under the equal-leakage split: see
+    /// [`Curve::rotor_resistance`].
+    pub r_rotor: f64,
+    pub spread: f64,
+}
+
+/// The leakage L_l (H) of the T model with equal stator and rotor
+/// leakages whose transient inductance is `l_sigma` (H) where its
+/// inverse-Γ incremental inductance is `l_mm` (H):
+/// L_σ = L_l + L_m‖L_l with L_m from [`rotor_ratio`], solved by bisection.
+pub(super) fn leakage_split(l_sigma: f64, l_mm: f64) -> f64 {
+    let f = |l: f64| {
+        let k = rotor_ratio(l_mm, l);
+        let l_m = l_mm / k;
+        l + l_m * l / (l_m + l) - l_sigma
+    };
+    let (mut lo, mut hi) = (0.0, l_sigma);
+    for _ in 0..60 {
+        let m = 0.5 * (lo + hi);
+        if f(m) < 0.0 { lo = m } else { hi = m }
+    }
+    0.5 * (lo + hi)
+}
+
+/// L_σ = L_l + L_m‖L_l (H) of the T model with equal leakages `l_l` (H)
+/// where its inverse-Γ secant inductance is `l_mm` (H).
+pub(super) fn transient_inductance(l_l: f64, l_mm: f64) -> f64 {
+    let l_m = l_mm / rotor_ratio(l_mm, l_l);
+    l_l + l_m * l_l / (l_m + l_l)
+}
+
+/// k = L_m/L_r of the T model whose inverse-Γ inductance is `l_mm` (H),
+/// with the rotor leakage `l_lr` (H): L_M = L_m²/(L_m + L_lr) solved for L_m.
+pub(super) fn rotor_ratio(l_mm: f64, l_lr: f64) -> f64 {
+    let l_m = 0.5 * (l_mm + libm::sqrt(l_mm * l_mm + 4.0 * l_mm * l_lr));
+    if l_m > 0.0 { l_mm / l_m } else { 1.0 }
+}
+
+impl Curve {
+    /// The incremental inductance dψ_M/di (H) of the chord around `i` (A).
+    pub fn l_inc_at(&self, i: f64) -> f64 {
+        let mut prev = (0.0, 0.0);
+        for k in 0..self.n {
+            let p = (self.i[k], self.psi[k]);
+            if i <= p.0 || k + 1 == self.n {
+                return (p.1 - prev.1) / (p.0 - prev.0);
+            }
+            prev = p;
+        }
+        0.0
+    }
+
+    /// R_R from the chords 1..n (the first, from zero current, sits in the
+    /// inverter's transition): each chord's dynamic R_R = L_eff/τ.
+    ///
+    /// A chord's transient is the small-signal behaviour of the T model
+    /// there: its R_R is k_inc²·R_r with k_inc = L_m/L_r of the chord's
+    /// *incremental* inductance, which saturation lowers, while the slip
+    /// needs the secant k at rated flux. Each chord is therefore referred
+    /// back to the T model's R_r = R_R,chord/k_inc² with the rotor leakage
+    /// `l_lr` from [`leakage_split`] (the equal split of IEEE 112's design A/B
+    /// machines: the split is not observable from the stator, and the
+    /// referral is a second-order correction, 1 − 2·L_lr/L_m); the estimate
+    /// is the median of the chords with a positive lag and at least
+    /// [`MIN_CHORD_FLUX`] of the largest flux change. `None` when the curve
+    /// is not increasing or no chord is valid.
+    pub fn rotor_resistance(&mut self, l_lr: f64) -> Option<()> {
+        let n = self.n;
+        let mut x = [0.0; KNOTS];
+        let mut y = [0.0; KNOTS];
+        x[1..=n].copy_from_slice(&self.psi[..n]);
+        y[1..=n].copy_from_slice(&self.i[..n]);
+        let h = Monotone::new(&x, &y, n + 1)?;
+        let d_psi = |k: usize| self.psi[k] - self.psi[k - 1];
+        let largest = (1..n).map(d_psi).fold(0.0, f64::max);
+        // The median of the valid chords: robust to one chord whose short
+        // lag noise has made its R_R several times the others'.
+        let (mut raw, mut referred, mut m) = ([0.0; LEVELS_MAX], [0.0; LEVELS_MAX], 0);
+        for k in 1..n {
+            let l_eff = h.effective_inductance(k, k + 1);
+            let tau = self.tau[k];
+            let valid = tau > 0.0 && d_psi(k) >= MIN_CHORD_FLUX * largest;
+            self.chord_r_r[k] = if valid { l_eff / tau } else { 0.0 };
+            if valid {
+                let k_inc = rotor_ratio(d_psi(k) / (self.i[k] - self.i[k - 1]), l_lr);
+                raw[m] = l_eff / tau;
+                referred[m] = l_eff / tau / (k_inc * k_inc);
+                m += 1;
+            }
+        }
+        if m == 0 {
+            return None;
+        }
+        self.r_r = median(&mut raw[..m]);
+        self.r_rotor = median(&mut referred[..m]);
+        if !(self.r_r > 0.0 && self.r_rotor > 0.0) {
+            return None;
+        }
+        let r = self.r_r;
+        self.spread = self.chord_r_r[1..n]
+            .iter()
+            .filter(|c| **c > 0.0)
+            .map(|c| ((c - r) / r).abs())
+            .fold(0.0, f64::max);
+        Some(())
+    }
+}
+
+/// The median of `x` (sorted in place; not empty).
+fn median(x: &mut [f64]) -> f64 {
+    // Insertion sort: at most nine values.
+    for i in 1..x.len() {
+        let mut j = i;
+        while j > 0 && x[j - 1] > x[j] {
+            x.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    let n = x.len();
+    if n % 2 == 1 {
+        x[n / 2]
+    } else {
+        0.5 * (x[n / 2 - 1] + x[n / 2])
+    }
+}
+
+/// A monotone cubic Hermite interpolant y(x) through increasing knots.
+struct Monotone {
+    x: [f64; KNOTS],
+    y: [f64; KNOTS],
+    m: [f64; KNOTS],
+    n: usize,
+}
+
+impl Monotone {
+    /// `None` unless x and y both increase strictly.
+    fn new(x: &[f64; KNOTS], y: &[f64; KNOTS], n: usize) -> Option<Self> {
+        if n < 2 {
+            return None;
+        }
+        let mut d = [0.0; KNOTS];
+        for k in 0..n - 1 {
+            let (dx, dy) = (x[k + 1] - x[k], y[k + 1] - y[k]);
+            if !(dx > 0.0 && dy > 0.0) {
+                return None;
+            }
+            d[k] = dy / dx;
+        }
+        let mut m = [0.0; KNOTS];
+        // The ends: the three-point (quadratic) slope, kept between 0 and
+        // three times the end secant (shape-preserving).
+        let end = |d_near: f64, d_far: f64, h_near: f64, h_far: f64| {
+            let q = d_near + h_near * (d_near - d_far) / (h_near + h_far);
+            q.clamp(0.0, 3.0 * d_near)
+        };
+        if n >= 3 {
+            m[0] = end(d[0], d[1], x[1] - x[0], x[2] - x[1]);
+            m[n - 1] = end(d[n - 2], d[n - 3], x[n - 1] - x[n - 2], x[n - 2] - x[n - 3]);
+        } else {
+            m[0] = d[0];
+            m[n - 1] = d[0];
+        }
+        for k in 1..n - 1 {
+            // Fritsch–Carlson: the weighted harmonic mean of the secants.
+            let (h0, h1) = (x[k] - x[k - 1], x[k + 1] - x[k]);
+            let (w0, w1) = (2.0 * h1 + h0, h1 + 2.0 * h0);
+            m[k] = (w0 + w1) / (w0 / d[k - 1] + w1 / d[k]);
+        }
+        Some(Self { x: *x, y: *y, m, n })
+    }
+
+    /// y at `x` on the segment `k` (from knot k to k + 1).
+    fn on_segment(&self, k: usize, x: f64) -> f64 {
+        let h = self.x[k + 1] - self.x[k];
+        let t = (x - self.x[k]) / h;
+        let (t2, t3) = (t * t, t * t * t);
+        (2.0 * t3 - 3.0 * t2 + 1.0) * self.y[k]
+            + (t3 - 2.0 * t2 + t) * h * self.m[k]
+            + (-2.0 * t3 + 3.0 * t2) * self.y[k + 1]
+            + (t3 - t2) * h * self.m[k + 1]
+    }
+
+    /// L_eff of the chord from knot `a` to knot `b` (one segment, b = a + 1):
+    /// (1/Δx)∫(x_b − x)/(y_b − y(x)) dx by the midpoint rule on 64 pieces
+    /// (the integrand is finite at x_b: 1/y'(x_b)).
+    fn effective_inductance(&self, a: usize, b: usize) -> f64 {
+        let _ = self.n;
+        let (x0, x1, y1) = (self.x[a], self.x[b], self.y[b]);
+        const PIECES: usize = 64;
+        let dx = (x1 - x0) / PIECES as f64;
+        let mut sum = 0.0;
+        for j in 0..PIECES {
+            let x = x0 + (j as f64 + 0.5) * dx;
+            let dy = y1 - self.on_segment(a, x);
+            sum += if dy > 0.0 { (x1 - x) / dy } else { 0.0 };
+        }
+        sum * dx / (x1 - x0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On a straight curve L_eff is the slope; on a convex i(ψ) it is less.
+    #[test]
+    fn effective_inductance_of_straight_and_saturating_chords() {
+        let mut x = [0.0; KNOTS];
+        let mut y = [0.0; KNOTS];
+        for k in 0..5 {
+            x[k] = 0.2 * k as f64;
+            y[k] = x[k] / 0.25;
+        }
+        let h = Monotone::new(&x, &y, 5).unwrap();
+        assert!((h.effective_inductance(2, 3) - 0.25).abs() < 1e-9);
+        // i = ψ/L0·(1 + (ψ/0.6)^7), sampled at equal currents as the
+        // stage's levels are, up to well into saturation: the exact lag of
+        // dψ/dt = i₁ − i(ψ) (R = 1) on every chord against L_eff.
+        let curve = |p: f64| p / 0.3 * (1.0 + (p / 0.6f64).powi(7));
+        let psi_at = |i: f64| {
+            let (mut lo, mut hi) = (0.0, 2.0);
+            for _ in 0..200 {
+                let m = 0.5 * (lo + hi);
+                if curve(m) < i { lo = m } else { hi = m }
+            }
+            0.5 * (lo + hi)
+        };
+        x = [0.0; KNOTS];
+        y = [0.0; KNOTS];
+        for k in 1..7 {
+            y[k] = 0.6 * k as f64;
+            x[k] = psi_at(y[k]);
+        }
+        let h = Monotone::new(&x, &y, 7).unwrap();
+        let mut worst_slope = 0.0f64;
+        let mut ratios = [(0.0, 0.0); 6];
+        for a in 1..6 {
+            let b = a + 1;
+            let slope = (x[b] - x[a]) / (y[b] - y[a]);
+            let l_eff = h.effective_inductance(a, b);
+            let (mut p, mut area, dt) = (x[a], 0.0, 1e-6);
+            while x[b] - p > 1e-9 * x[b] {
+                p += dt * (y[b] - curve(p));
+                area += (x[b] - p) * dt;
+            }
+            let tau = area / (x[b] - x[a]);
+            assert!(l_eff < slope, "chord {a}: {l_eff} vs {slope}");
+            ratios[a] = (l_eff / tau, slope / tau);
+            worst_slope = worst_slope.max((slope / tau - 1.0).abs());
+        }
+        assert!(
+            ratios[1..].iter().all(|r| (r.0 - 1.0).abs() < 0.03),
+            "R from L_eff, from the slope: {ratios:?}"
+        );
+        assert!(
+            worst_slope > 0.05,
+            "the slope alone is off by {worst_slope}"
+        );
+    }
+}
