@@ -36,10 +36,10 @@ fn value(rep: &Report, name: &str) -> (f64, Option<f64>) {
     (p.identified, p.error_rel)
 }
 
-/// Commissions `motor`, checks the identified set within the given
-/// bounds, and runs the written drive.toml (speed steps) and a file that
-/// extends it (the ±240° square wave under the same load).
-fn commission_and_run(motor: &str, t_rated: f64, omega_rated: f64, r_r_bound: f64) {
+/// Commissions `motor` and checks the identified set: R_s within ±3 %,
+/// σL_s, R_R, L_M (at rated flux) and J within ±5 %, the encoder's counts
+/// and direction; the inverter off at the end; every file written.
+fn commission_checked(motor: &str) -> (PathBuf, commission::Run) {
     let sc = Scenario::load(&scenario_path(motor), &[]).unwrap_or_else(|e| panic!("{e}"));
     let dir = out_dir(motor);
     let (run, rep) = commission::run_and_write(&sc, &dir).unwrap_or_else(|e| panic!("{e}"));
@@ -49,7 +49,7 @@ fn commission_and_run(motor: &str, t_rated: f64, omega_rated: f64, r_r_bound: f6
     for (name, bound) in [
         ("r_s", 0.03),
         ("l_sigma", 0.05),
-        ("r_R", r_r_bound),
+        ("r_R", 0.05),
         ("l_M", 0.05),
         ("j", 0.05),
     ] {
@@ -96,7 +96,14 @@ fn commission_and_run(motor: &str, t_rated: f64, omega_rated: f64, r_r_bound: f6
     ] {
         assert!(names.contains(&n), "{n} not in commission.json");
     }
+    (dir, run)
+}
 
+/// Commissions `motor` ([`commission_checked`]), then runs the written
+/// drive.toml (speed steps) and a file that extends it (the ±240° square
+/// wave under the same load).
+fn commission_and_run(motor: &str, t_rated: f64, omega_rated: f64) {
+    let (dir, run) = commission_checked(motor);
     // The written drive: the input's speed steps on the same plant.
     let drive = Scenario::load(dir.join("drive.toml").to_str().unwrap(), &[])
         .unwrap_or_else(|e| panic!("drive.toml: {e}"));
@@ -175,12 +182,33 @@ fn commission_and_run(motor: &str, t_rated: f64, omega_rated: f64, r_r_bound: f6
 
 #[test]
 fn krause_3hp_from_its_nameplate() {
-    commission_and_run("krause-3hp", 12.498, 179.07, 0.05);
+    commission_and_run("krause-3hp", 12.498, 179.07);
 }
 
 #[test]
 fn mathworks_4kw_from_its_nameplate() {
-    commission_and_run("mathworks-4kw", 26.711, 149.75, 0.05);
+    commission_and_run("mathworks-4kw", 26.711, 149.75);
+}
+
+#[test]
+fn qu_2k2_saturated_gamma_model_from_its_nameplate() {
+    commission_and_run("qu-2k2", 14.599, 150.69);
+}
+
+#[test]
+fn leeson_one_third_hp_from_its_nameplate() {
+    commission_and_run("leeson-1-3hp", 0.688, 361.28);
+}
+
+/// The paper's motor and the 50 hp machine: the identification. (Their
+/// designed drives miss a Must-show bound on the shipped scenarios: the
+/// paper's motor's loaded down-step overshoots 0.9 rad/s with one noise
+/// seed, the 50 hp machine's flux sags 12 % under load; docs/commissioning.md,
+/// "Limits".)
+#[test]
+fn paper_3kw_and_krause_50hp_are_identified() {
+    commission_checked("paper-3kw");
+    commission_checked("krause-50hp");
 }
 
 /// A stopped sequence: its stage, the inverter off, no motor.toml or

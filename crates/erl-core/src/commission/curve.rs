@@ -46,29 +46,70 @@ pub(super) struct Curve {
     pub spread: f64,
 }
 
-/// The leakage L_l (H) of the T model with equal stator and rotor
-/// leakages whose transient inductance is `l_sigma` (H) where its
-/// inverse-Γ incremental inductance is `l_mm` (H):
-/// L_σ = L_l + L_m‖L_l with L_m from [`rotor_ratio`], solved by bisection.
-pub(super) fn leakage_split(l_sigma: f64, l_mm: f64) -> f64 {
-    let f = |l: f64| {
-        let k = rotor_ratio(l_mm, l);
-        let l_m = l_mm / k;
-        l + l_m * l / (l_m + l) - l_sigma
+/// The T model's leakages (L_ls, L_lr) (H) from its transient inductance
+/// at two biases: `l_sigma` where the curve's inverse-Γ incremental
+/// inductance is `l_mm`, and `l_sigma_top` where it is `l_mm_top`
+/// (deeper in saturation). L_σ = L_ls + L_m‖L_lr at both, with L_m the T
+/// model's incremental inductance there ([`rotor_ratio`]): their
+/// difference depends on L_lr alone and grows with it, solved by
+/// bisection, and L_ls follows. Where the two incremental inductances are
+/// within a factor 2 (a machine that barely saturates at the test
+/// current), the difference carries no information and the leakages are
+/// taken equal (IEEE 112's split for design A/B machines).
+pub(super) fn leakages(l_sigma: f64, l_mm: f64, l_sigma_top: f64, l_mm_top: f64) -> (f64, f64) {
+    let par = |l_mm: f64, l: f64| {
+        let l_m = l_mm / rotor_ratio(l_mm, l);
+        l_m * l / (l_m + l)
     };
+    let equal = || {
+        let (mut lo, mut hi) = (0.0, l_sigma);
+        for _ in 0..60 {
+            let m = 0.5 * (lo + hi);
+            if m + par(l_mm, m) < l_sigma {
+                lo = m
+            } else {
+                hi = m
+            }
+        }
+        let l = 0.5 * (lo + hi);
+        (l, l)
+    };
+    if !(l_mm_top > 0.0 && l_mm_top < 0.5 * l_mm) {
+        return equal();
+    }
+    let target = l_sigma - l_sigma_top;
+    let diff = |l: f64| par(l_mm, l) - par(l_mm_top, l);
+    // L_ls = L_σ − L_m‖L_lr ≥ 0 bounds L_lr.
     let (mut lo, mut hi) = (0.0, l_sigma);
     for _ in 0..60 {
         let m = 0.5 * (lo + hi);
-        if f(m) < 0.0 { lo = m } else { hi = m }
+        if par(l_mm, m) < l_sigma {
+            lo = m
+        } else {
+            hi = m
+        }
     }
-    0.5 * (lo + hi)
+    let l_max = lo;
+    if !(target > 0.0) {
+        return equal();
+    }
+    if diff(l_max) <= target {
+        return (l_sigma - par(l_mm, l_max), l_max);
+    }
+    let (mut lo, mut hi) = (0.0, l_max);
+    for _ in 0..60 {
+        let m = 0.5 * (lo + hi);
+        if diff(m) < target { lo = m } else { hi = m }
+    }
+    let l_lr = 0.5 * (lo + hi);
+    (l_sigma - par(l_mm, l_lr), l_lr)
 }
 
-/// L_σ = L_l + L_m‖L_l (H) of the T model with equal leakages `l_l` (H)
-/// where its inverse-Γ secant inductance is `l_mm` (H).
-pub(super) fn transient_inductance(l_l: f64, l_mm: f64) -> f64 {
-    let l_m = l_mm / rotor_ratio(l_mm, l_l);
-    l_l + l_m * l_l / (l_m + l_l)
+/// L_σ = L_ls + L_m‖L_lr (H) of the T model with the leakages `l_ls`,
+/// `l_lr` (H) where its inverse-Γ secant inductance is `l_mm`.
+pub(super) fn transient_inductance(l_ls: f64, l_lr: f64, l_mm: f64) -> f64 {
+    let l_m = l_mm / rotor_ratio(l_mm, l_lr);
+    l_ls + l_m * l_lr / (l_m + l_lr)
 }
 
 /// k = L_m/L_r of the T model whose inverse-Γ inductance is `l_mm` (H),
@@ -79,17 +120,22 @@ pub(super) fn rotor_ratio(l_mm: f64, l_lr: f64) -> f64 {
 }
 
 impl Curve {
-    /// The incremental inductance dψ_M/di (H) of the chord around `i` (A).
+    /// The incremental inductance dψ_M/di (H) at `i` (A): the slope of the
+    /// monotone cubic ψ_M(i) through the origin and the points (at the top
+    /// point, its three-point end slope, below the last chord's on a
+    /// saturating curve); the last chord's slope if the points do not
+    /// increase.
     pub fn l_inc_at(&self, i: f64) -> f64 {
-        let mut prev = (0.0, 0.0);
-        for k in 0..self.n {
-            let p = (self.i[k], self.psi[k]);
-            if i <= p.0 || k + 1 == self.n {
-                return (p.1 - prev.1) / (p.0 - prev.0);
-            }
-            prev = p;
+        let n = self.n;
+        let mut x = [0.0; KNOTS];
+        let mut y = [0.0; KNOTS];
+        x[1..=n].copy_from_slice(&self.i[..n]);
+        y[1..=n].copy_from_slice(&self.psi[..n]);
+        match Monotone::new(&x, &y, n + 1) {
+            Some(m) => m.slope_at(i),
+            None if n >= 2 => (y[n] - y[n - 1]) / (x[n] - x[n - 1]),
+            None => 0.0,
         }
-        0.0
     }
 
     /// R_R from the chords 1..n (the first, from zero current, sits in the
@@ -100,7 +146,7 @@ impl Curve {
     /// *incremental* inductance, which saturation lowers, while the slip
     /// needs the secant k at rated flux. Each chord is therefore referred
     /// back to the T model's R_r = R_R,chord/k_inc² with the rotor leakage
-    /// `l_lr` from [`leakage_split`] (the equal split of IEEE 112's design A/B
+    /// `l_lr` from [`leakages`] (the equal split of IEEE 112's design A/B
     /// machines: the split is not observable from the stator, and the
     /// referral is a second-order correction, 1 − 2·L_lr/L_m); the estimate
     /// is the median of the chords with a positive lag and at least
@@ -220,6 +266,23 @@ impl Monotone {
             + (t3 - 2.0 * t2 + t) * h * self.m[k]
             + (-2.0 * t3 + 3.0 * t2) * self.y[k + 1]
             + (t3 - t2) * h * self.m[k + 1]
+    }
+
+    /// dy/dx at `x`, clamped to the knots' range.
+    fn slope_at(&self, x: f64) -> f64 {
+        let n = self.n;
+        let mut k = 0;
+        while k + 2 < n && x > self.x[k + 1] {
+            k += 1;
+        }
+        let h = self.x[k + 1] - self.x[k];
+        let t = ((x - self.x[k]) / h).clamp(0.0, 1.0);
+        let t2 = t * t;
+        ((6.0 * t2 - 6.0 * t) * self.y[k]
+            + (3.0 * t2 - 4.0 * t + 1.0) * h * self.m[k]
+            + (-6.0 * t2 + 6.0 * t) * self.y[k + 1]
+            + (3.0 * t2 - 2.0 * t) * h * self.m[k + 1])
+            / h
     }
 
     /// L_eff of the chord from knot `a` to knot `b` (one segment, b = a + 1):

@@ -25,6 +25,7 @@
 mod curve;
 pub mod encoder;
 pub mod fit;
+mod levels;
 pub mod mechanics;
 pub mod sequence;
 pub mod standstill;
@@ -143,11 +144,11 @@ pub struct RatedFlux {
     /// The secant inductance L_M = ψ_M/i_M there (H).
     pub l_m: f32,
     /// R_R = k²·R_r there (Ω): the standstill's T-model R_r with the secant
-    /// k = L_m/L_r of this point (rotor leakage L_σ/2), the value the slip
-    /// (7) needs at rated flux.
+    /// k = L_m/L_r of this point (the identified rotor leakage), the value
+    /// the slip (7) needs at rated flux.
     pub r_r: f32,
-    /// L_σ = σL_s there (H): the T model with the standstill's equal
-    /// leakages and the secant L_m of this point.
+    /// L_σ = σL_s there (H): the T model with the standstill's leakages
+    /// and the secant L_m of this point.
     pub l_sigma: f32,
 }
 
@@ -183,14 +184,14 @@ pub fn rated_flux(
             let psi = prev_psi + m * (psi1 - prev_psi);
             let i = prev_i + m * (i1 - prev_i);
             let l_m = psi / i;
-            let l_l = f64::from(r.l_leak);
-            let k = curve::rotor_ratio(l_m, l_l);
+            let (l_ls, l_lr) = (f64::from(r.l_ls), f64::from(r.l_lr));
+            let k = curve::rotor_ratio(l_m, l_lr);
             return Ok(RatedFlux {
                 psi_m: psi as f32,
                 i_m: i as f32,
                 l_m: l_m as f32,
                 r_r: (k * k * f64::from(r.r_rotor)) as f32,
-                l_sigma: curve::transient_inductance(l_l, l_m) as f32,
+                l_sigma: curve::transient_inductance(l_ls, l_lr, l_m) as f32,
             });
         }
         prev_i = i1;

@@ -42,6 +42,7 @@
 
 use super::curve::Curve;
 use super::fit::{LineFit, LockIn, divide};
+use super::levels::{Level, LevelSums, Windows, settle_tolerance};
 use super::{IdError, Reason, Stage};
 use crate::error::{ParamError, positive, require};
 use crate::math;
@@ -150,88 +151,6 @@ impl StandstillPlan {
     }
 }
 
-/// The sums of one DC level, from the sample its target was set.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct LevelSums {
-    n: f64,
-    /// Σ V_k (V), the voltage applied over interval k.
-    sv: f64,
-    /// Σ (k + ½)·V_k.
-    skv: f64,
-    /// Σ i_k (A), the interval's mean current.
-    si: f64,
-    /// Σ (k + ½)·i_k.
-    ski: f64,
-    /// Samples with a positive current (the reversal's, before it crosses
-    /// zero).
-    n_pos: f64,
-}
-
-impl LevelSums {
-    fn add(&mut self, v: f64, i: f64) {
-        let k = self.n + 0.5;
-        self.n += 1.0;
-        self.sv += v;
-        self.skv += k * v;
-        self.si += i;
-        self.ski += k * i;
-        if i > 0.0 {
-            self.n_pos += 1.0;
-        }
-    }
-
-    /// The mean rise time of the voltage above its final value `v_end`
-    /// (steps): for an exponential tail, its time constant.
-    fn voltage_moment(&self, v_end: f64) -> Option<f64> {
-        let area = self.sv - self.n * v_end;
-        if !(area.abs() > 1e-9 * self.n * v_end.abs().max(1.0)) {
-            return None;
-        }
-        Some((self.skv - v_end * 0.5 * self.n * self.n) / area)
-    }
-}
-
-/// A finished level: its sums and its final window's means.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct Level {
-    sums: LevelSums,
-    /// Mean voltage (V) and current (A) of the final window.
-    v: f64,
-    i: f64,
-}
-
-/// Running means over windows, and the settling test.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct Windows {
-    v: f64,
-    i: f64,
-    n: u32,
-    count: u32,
-    last: Option<(f64, f64)>,
-}
-
-impl Windows {
-    /// Adds a sample; at the end of a window returns (previous window's mean
-    /// voltage, this window's means).
-    fn add(&mut self, v: f64, i: f64, len: u32) -> Option<(Option<f64>, f64, f64)> {
-        self.v += v;
-        self.i += i;
-        self.n += 1;
-        if self.n < len {
-            return None;
-        }
-        let n = f64::from(self.n);
-        let (mv, mi) = (self.v / n, self.i / n);
-        let prev = self.last.map(|p| p.0);
-        *self = Self {
-            count: self.count + 1,
-            last: Some((mv, mi)),
-            ..Self::default()
-        };
-        Some((prev, mv, mi))
-    }
-}
-
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
     /// Driving level `k` (0-based) to its target.
@@ -267,6 +186,9 @@ pub struct Standstill {
     hf_i: LockIn,
     hf_u: LockIn,
     hf_k: u32,
+    /// The first injection's sums and bias, kept while the second (at
+    /// −I_max, deep in saturation) runs; `None` during the first.
+    hf_first: Option<(LockIn, LockIn, f32)>,
 }
 
 /// What the standstill stages measured, before the rated-flux point is
@@ -292,10 +214,12 @@ pub struct StandstillResult {
     /// each referred by its incremental L_m/L_r: [`super::rated_flux`]
     /// refers it to the rated flux.
     pub r_rotor: f32,
-    /// Each leakage L_ls = L_lr (H) of the T model with equal leakages
-    /// whose transient inductance at the injection's bias, where the
-    /// curve's incremental inductance is its own, is `l_sigma`.
-    pub l_leak: f32,
+    /// The T model's stator and rotor leakages (H): from L_σ at the two
+    /// injections' biases, where the curve's incremental inductances
+    /// differ (`commission::curve::leakages`).
+    pub l_ls: f32,
+    /// See `l_ls`.
+    pub l_lr: f32,
     /// Largest relative deviation of a chord's R_R from the mean.
     pub r_r_spread: f32,
     /// The magnetizing curve: level currents (A).
@@ -340,6 +264,7 @@ impl Standstill {
             hf_i: LockIn::default(),
             hf_u: LockIn::default(),
             hf_k: 0,
+            hf_first: None,
         }
     }
 
@@ -389,9 +314,9 @@ impl Standstill {
                     self.steps = 0;
                     self.hf_k = 0;
                     // A first amplitude from the guessed inductance, for a
-                    // ripple of a quarter of the bias.
+                    // ripple of a quarter of the bias (a tenth at −I_max).
                     let omega_h = self.p.hf_omega_t / self.p.s.t_s;
-                    self.hf_v = 0.25 * math::abs(self.hf_bias) * omega_h * self.p.l_guess;
+                    self.hf_v = self.ripple() * math::abs(self.hf_bias) * omega_h * self.p.l_guess;
                 }
                 self.pi(i)
             }
@@ -466,6 +391,11 @@ impl Standstill {
         Ok(())
     }
 
+    /// The injection's ripple as a fraction of its bias.
+    fn ripple(&self) -> f32 {
+        if self.hf_first.is_none() { 0.25 } else { 0.1 }
+    }
+
     fn hf(&mut self, rescaled: bool, i: AlphaBeta, v: AlphaBeta) -> Result<Output, IdError> {
         // The sample i_k and the voltage of interval k − 1 (which ended at
         // it) carry the phases of k and k − 1.
@@ -486,15 +416,27 @@ impl Standstill {
             if !(amp > 1e-3 * bias) {
                 return Err(IdError::new(Stage::Inductance, Reason::NoCurrent, amp));
             }
-            self.hf_v = math::min(self.hf_v * 0.25 * bias / amp, 0.5 * self.p.s.v_max);
+            self.hf_v = math::min(self.hf_v * self.ripple() * bias / amp, 0.5 * self.p.s.v_max);
             self.hf_i = LockIn::default();
             self.hf_u = LockIn::default();
             self.hf_k = 0;
             self.phase = Phase::Hf { rescaled: true };
         } else if rescaled && self.hf_k > self.p.hf_steps {
-            self.phase = Phase::Ramp;
             self.steps = 0;
             self.hf_v = 0.0;
+            if self.hf_first.is_none() {
+                // The second injection, at −I_max: where the incremental
+                // inductance is smallest, L_σ shows the leakage split.
+                self.hf_first = Some((self.hf_i, self.hf_u, self.hf_bias));
+                self.hf_i = LockIn::default();
+                self.hf_u = LockIn::default();
+                self.hf_bias = self.p.level_current(self.p.s.levels as usize);
+                self.target = self.hf_bias;
+                self.win = Windows::default();
+                self.phase = Phase::HfBias;
+            } else {
+                self.phase = Phase::Ramp;
+            }
         }
         let out = self.pi(i)?;
         let Output::Voltage(mut v_out) = out else {
@@ -557,31 +499,35 @@ impl Standstill {
             .line()
             .ok_or(IdError::new(Stage::DcLevels, Reason::Implausible, 0.0))?;
         let r_s = fit.b;
-        // The injection's impedance.
-        let z = divide(self.hf_u.phasor(), self.hf_i.phasor()).ok_or(IdError::new(
-            Stage::Inductance,
-            Reason::NoCurrent,
-            0.0,
-        ))?;
-        let half = 0.5 * f64::from(self.p.hf_omega_t);
-        let (sh, ch) = math::sin_cos(half as f32);
-        let (sh, ch) = (f64::from(sh), f64::from(ch));
-        // Z·e^(−jωT/2).
-        let zr = (z.0 * ch + z.1 * sh, z.1 * ch - z.0 * sh);
-        let r_hf = zr.0 / ch;
-        let l_raw = zr.1 * t / (2.0 * sh);
+        // The injections' impedances: L_σ at −I_max/2 and at −I_max.
+        let (first_i, first_u, first_bias) =
+            self.hf_first
+                .ok_or(IdError::new(Stage::Inductance, Reason::NoCurrent, 0.0))?;
+        let (r_hf, l_raw) = self.injection(first_u, first_i)?;
+        let (_, l_raw_top) = self.injection(self.hf_u, self.hf_i)?;
         let omega_h = f64::from(self.p.hf_omega_t) / t;
-        // The curve depends on L_σ and the correction of L_σ on the curve:
-        // two passes settle both to far below the measurement's accuracy.
+        // Each injection's L_σ with the rotor branch removed, the rotor
+        // branch being jωL_inc ‖ R_R of the curve at its bias.
+        let branch = |c: &Curve, bias: f32| {
+            let l_inc = c.l_inc_at(f64::from(math::abs(bias)));
+            let rr = c.r_r;
+            (
+                l_inc,
+                l_inc * rr * rr / (rr * rr + omega_h * omega_h * l_inc * l_inc),
+            )
+        };
+        // The curve depends on L_σ and the leakages, and their correction
+        // on the curve: three passes settle all to far below the
+        // measurement's accuracy.
         let mut l_sigma = l_raw;
-        let mut l_leak = 0.5 * l_raw;
+        let mut leak = (0.5 * l_raw, 0.5 * l_raw);
         let mut curve = Curve::default();
         for _ in 0..3 {
-            curve = self.curve(r_s, l_sigma, l_leak, t)?;
-            let l_inc = curve.l_inc_at(f64::from(math::abs(self.hf_bias)));
-            let rr = curve.r_r;
-            l_sigma = l_raw - l_inc * rr * rr / (rr * rr + omega_h * omega_h * l_inc * l_inc);
-            l_leak = super::curve::leakage_split(l_sigma, l_inc);
+            curve = self.curve(r_s, l_sigma, leak.1, t)?;
+            let (l_inc, corr) = branch(&curve, first_bias);
+            let (l_inc_top, corr_top) = branch(&curve, self.hf_bias);
+            l_sigma = l_raw - corr;
+            leak = super::curve::leakages(l_sigma, l_inc, l_raw_top - corr_top, l_inc_top);
         }
         let mut out = StandstillResult {
             r_s: r_s as f32,
@@ -591,7 +537,8 @@ impl Standstill {
             r_hf: r_hf as f32,
             r_r: curve.r_r as f32,
             r_rotor: curve.r_rotor as f32,
-            l_leak: l_leak as f32,
+            l_ls: leak.0 as f32,
+            l_lr: leak.1 as f32,
             r_r_spread: curve.spread as f32,
             curve_i: [0.0; LEVELS_MAX],
             curve_psi: [0.0; LEVELS_MAX],
@@ -606,8 +553,24 @@ impl Standstill {
         Ok(out)
     }
 
+    /// An injection's (R, L) from its voltage and current sums:
+    /// Z·e^(−jωT/2) = R·cos(ωT/2) + j(2L/T)·sin(ωT/2).
+    fn injection(&self, u: LockIn, i: LockIn) -> Result<(f64, f64), IdError> {
+        let z = divide(u.phasor(), i.phasor()).ok_or(IdError::new(
+            Stage::Inductance,
+            Reason::NoCurrent,
+            0.0,
+        ))?;
+        let t = f64::from(self.p.s.t_s);
+        let half = 0.5 * f64::from(self.p.hf_omega_t);
+        let (sh, ch) = math::sin_cos(half as f32);
+        let (sh, ch) = (f64::from(sh), f64::from(ch));
+        let zr = (z.0 * ch + z.1 * sh, z.1 * ch - z.0 * sh);
+        Ok((zr.0 / ch, zr.1 * t / (2.0 * sh)))
+    }
+
     /// The magnetizing curve and the chords' R_R for given R_s and L_σ.
-    fn curve(&self, r_s: f64, l_sigma: f64, l_leak: f64, t: f64) -> Result<Curve, IdError> {
+    fn curve(&self, r_s: f64, l_sigma: f64, l_lr: f64, t: f64) -> Result<Curve, IdError> {
         let n = self.p.s.levels as usize;
         let bad = |v: f64| IdError::new(Stage::DcLevels, Reason::Implausible, v as f32);
         let mut c = Curve::default();
@@ -674,13 +637,7 @@ impl Standstill {
         c.n = n;
         // R_R from the chords above the first, each with its effective
         // inductance on the curve (commission::curve).
-        c.rotor_resistance(l_leak).ok_or(bad(0.0))?;
+        c.rotor_resistance(l_lr).ok_or(bad(0.0))?;
         Ok(c)
     }
-}
-
-/// The settling tolerance of a window mean of `v` volts: 5 mV, or 0.02 %
-/// of a large voltage.
-fn settle_tolerance(v: f64) -> f64 {
-    0.005f64.max(2e-4 * v.abs())
 }
