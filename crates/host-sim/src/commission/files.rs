@@ -116,7 +116,10 @@ fn drive_toml(sc: &Scenario, run: &Run, c: &Commissioned) -> Result<String, Stri
         ctl.remove(k);
     }
     ctl.insert("gains".into(), toml::Value::String("designed".into()));
-    let mut design = nameplate_table(run);
+    // The nameplate is the file's [nameplate]; the design adds the board's
+    // continuous current limit.
+    tree.insert("nameplate".into(), toml::Value::Table(nameplate_table(run)));
+    let mut design = toml::Table::new();
     design.insert(
         "i_max".into(),
         toml::Value::Float(f64::from(run.board.i_max)),

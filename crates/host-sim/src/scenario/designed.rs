@@ -34,21 +34,22 @@ pub enum GainsKind {
     Designed,
 }
 
-/// `[controller.design]`: the nameplate (the keys of the issue's
-/// `[nameplate]`) and what the design is for.
-#[derive(Clone, Copy, Debug, Deserialize)]
+/// `[controller.design]`: what the design is for, and the nameplate when
+/// the file has no `[nameplate]` (the five keys, all or none; the
+/// scenario's `[nameplate]` is used when they are absent).
+#[derive(Clone, Copy, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DesignSection {
     /// Rated output power (W).
-    pub power: f32,
+    pub power: Option<f32>,
     /// Rated line-to-line voltage (V RMS).
-    pub voltage: f32,
+    pub voltage: Option<f32>,
     /// Rated current (A RMS).
-    pub current: f32,
+    pub current: Option<f32>,
     /// Rated frequency (Hz).
-    pub frequency: f32,
+    pub frequency: Option<f32>,
     /// Rated speed (rpm).
-    pub speed: f32,
+    pub speed: Option<f32>,
     /// The inverter's continuous current limit (A peak); default
     /// `limits.i_phase_max`/1.5.
     pub i_max: Option<f32>,
@@ -59,14 +60,33 @@ pub struct DesignSection {
 }
 
 impl DesignSection {
-    /// The nameplate part.
-    pub fn nameplate(&self) -> Nameplate {
-        Nameplate {
-            power: self.power,
-            voltage: self.voltage,
-            current: self.current,
-            frequency: self.frequency,
-            speed: self.speed,
+    /// The nameplate: the section's own five keys, or `plate` (the
+    /// scenario's `[nameplate]`) when it has none. `Err` names what is
+    /// missing.
+    pub fn nameplate(
+        &self,
+        plate: Option<&super::nameplate::NameplateSection>,
+    ) -> Result<Nameplate, (String, String)> {
+        let own = [self.power, self.voltage, self.current, self.frequency, self.speed];
+        match (own, plate) {
+            ([Some(power), Some(voltage), Some(current), Some(frequency), Some(speed)], _) => {
+                Ok(Nameplate { power, voltage, current, frequency, speed })
+            }
+            ([None, None, None, None, None], Some(p)) => Ok(Nameplate {
+                power: p.power as f32,
+                voltage: p.voltage as f32,
+                current: p.current as f32,
+                frequency: p.frequency as f32,
+                speed: p.speed as f32,
+            }),
+            ([None, None, None, None, None], None) => Err((
+                "controller.design".into(),
+                "gains = \"designed\" needs a nameplate: a [nameplate] table, or power, voltage, current, frequency and speed here".into(),
+            )),
+            _ => Err((
+                "controller.design".into(),
+                "give all five of power, voltage, current, frequency, speed, or none (then [nameplate] is used)".into(),
+            )),
         }
     }
 }
@@ -82,13 +102,10 @@ pub(super) fn settings(
     if c.gains == GainsKind::File {
         return Ok(None);
     }
-    let Some(d) = c.design else {
-        return Err(err(
-            source,
-            "controller.design",
-            "gains = \"designed\" needs the nameplate: power, voltage, current, frequency, speed",
-        ));
-    };
+    let d = c.design.unwrap_or_default();
+    let nameplate = d
+        .nameplate(f.nameplate.as_ref())
+        .map_err(|(key, reason)| err(source, key, reason))?;
     let t_s = f.sampling.t_s as f32;
     let file = c.settings(t_s);
     let u_dc = match parts.plant.dc_link {
@@ -123,7 +140,7 @@ pub(super) fn settings(
         travel: d.travel.unwrap_or(Duty::DEFAULT.travel),
     };
     let designed =
-        design::design_with(&file.motor, &d.nameplate(), &board, &duty).map_err(|e| {
+        design::design_with(&file.motor, &nameplate, &board, &duty).map_err(|e| {
             let p = e.param();
             let key = match p.path.segments().first() {
                 Some(&"nameplate") | Some(&"duty") => {
