@@ -7,26 +7,42 @@
 //! tests), for as short as possible: a new parameter set is validated and
 //! built here, outside the lock and outside the interrupt, and only the built
 //! configuration is swapped in. A refused request changes nothing.
+//!
+//! The motor's nameplate (`nameplate.*`) is held here with the settings
+//! and saved with them; `m commission` runs erl-core's commissioning
+//! sequence from it ([`commission`](self::commission) for the requests and
+//! lines, [`crate::commission`] for the contexts).
 
 use core::fmt::Write;
 
+use erl_core::design::Nameplate;
 use erl_core::{
     Command, CommandError, ControlMode, Drive, DriveSettings, Fault, PositionReference,
     ReconfigureError, SpeedReference,
 };
 
 use crate::fmt::{Fixed, fixed, sci};
-use crate::params::ParamId;
+use crate::commission::Commissioning;
+use crate::params::{NO_NAMEPLATE, NameplateField, ParamId};
 use crate::profile::{BoardMismatch, BoardProfile};
 use crate::protocol::{self, ModeArg, OutLine, ProtoError, Request};
 use crate::store::SettingsStore;
 
+pub mod commission;
 mod stored;
 
 /// Access to the drive, for the duration of a closure.
 pub trait DriveAccess {
     /// Runs `f` with the drive.
     fn with<R>(&mut self, f: impl FnOnce(&mut Drive) -> R) -> R;
+
+    /// Runs `f` with the commissioning shared with the periodic context;
+    /// `None` where there is none (then `m commission` answers `err
+    /// commission unavailable`).
+    fn commissioning<R>(&mut self, f: impl FnOnce(&mut Commissioning) -> R) -> Option<R> {
+        let _ = f;
+        None
+    }
 }
 
 impl DriveAccess for Drive {
@@ -55,6 +71,8 @@ pub struct Console {
     load: LoopLoad,
     stream_every: u16,
     power_ready: bool,
+    nameplate: Nameplate,
+    report: commission::Report,
 }
 
 /// `err board …`: what the motor needs and what the board allows (numbers
@@ -104,7 +122,7 @@ fn board_err(out: &mut OutLine, e: &BoardMismatch) {
     };
 }
 
-fn command_error(e: CommandError) -> &'static str {
+pub(crate) fn command_error(e: CommandError) -> &'static str {
     match e {
         CommandError::Faulted => "faulted",
         CommandError::CauseActive => "cause-active",
@@ -125,7 +143,19 @@ impl Console {
             load: LoopLoad::default(),
             stream_every: 0,
             power_ready: true,
+            nameplate: NO_NAMEPLATE,
+            report: commission::Report::default(),
         }
+    }
+
+    /// The motor's nameplate (fields not set are 0).
+    pub fn nameplate(&self) -> &Nameplate {
+        &self.nameplate
+    }
+
+    /// Sets the nameplate (the firmware's boot, from the store).
+    pub fn set_nameplate(&mut self, n: Nameplate) {
+        self.nameplate = n;
     }
 
     /// Whether the power stage may run (the bus charged and checked, the
@@ -194,6 +224,9 @@ impl Console {
         let sealed = matches!(parsed, Ok(l) if l.checksummed);
         match parsed {
             Err(e) => Self::err(out, e.name()),
+            Ok(l) if !Self::allowed_while_commissioning(&l.request) && self.commissioning(drive) => {
+                Self::err(out, "commissioning: x aborts it");
+            }
             Ok(l) => match l.request {
                 Request::Save | Request::Recall | Request::Defaults => {
                     self.stored(l.request, drive, store, out)
@@ -238,8 +271,15 @@ impl Console {
             }
             Request::Stop | Request::Mode(ModeArg::Idle) => {
                 let r = drive.with(|d| d.command(Command::Stop));
+                self.abort_commission(drive);
                 Self::result(out, r);
             }
+            Request::Mode(ModeArg::Commission) => self.start_commission(drive, out),
+            Request::GetNameplate(f) => {
+                let _ = out.push_str("ok ");
+                sci(out, f.get(&self.nameplate));
+            }
+            Request::SetNameplate(f, v) => self.set_nameplate_field(f, v, out),
             Request::Mode(ModeArg::Speed | ModeArg::Position) if !self.power_ready => {
                 Self::err(out, "bus-not-ready");
             }
@@ -336,6 +376,18 @@ impl Console {
                     "ok last={} max={} budget={} cycles",
                     l.last, l.max, l.budget
                 );
+            }
+        }
+    }
+
+    fn set_nameplate_field(&mut self, f: NameplateField, v: f32, out: &mut OutLine) {
+        match f.set(&self.nameplate, v) {
+            Ok(n) => {
+                self.nameplate = n;
+                Self::ok(out);
+            }
+            Err(req) => {
+                let _ = write!(out, "err param {} must be {req} {}", f.name(), f.unit());
             }
         }
     }

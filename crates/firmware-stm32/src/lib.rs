@@ -10,6 +10,8 @@
 //! - [`inrush`]: the inrush limiter and the bus check that gates a start;
 //! - [`console`]: requests applied to the drive, replies, fault reports,
 //!   telemetry;
+//! - [`commission`]: the commissioning sequence between the console and a
+//!   periodic context, with the drive's lock held only for its short part;
 //! - [`stream`]: the binary telemetry stream (postcard records, CRC-16,
 //!   COBS frames) and the receiver that separates it from the text lines;
 //! - [`store`]: the settings in two alternating flash slots (record format,
@@ -25,6 +27,7 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod commission;
 pub mod console;
 pub mod fmt;
 pub mod inrush;

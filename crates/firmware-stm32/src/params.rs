@@ -8,6 +8,7 @@
 
 use erl_core::DriveSettings;
 use erl_core::adapt::{MrasSettings, RotorAdaptation};
+use erl_core::design::Nameplate;
 use erl_core::reaching::{Shape, Switching};
 
 macro_rules! params {
@@ -159,6 +160,111 @@ params! {
     OuterDecimation = "outer_decimation", "steps": |s| s.outer_decimation as f32, |t, v| t.outer_decimation = if v >= 1.0 && v == (v as u32) as f32 { v as u32 } else { 0 };
 }
 
+/// A field of the motor's nameplate (`nameplate.*`), the input of `m
+/// commission`. Each value is checked when set (finite, positive, the
+/// frequency in [1, 1000] Hz); the plate as a whole (its speed against a
+/// synchronous speed, its current against its power) when commissioning
+/// starts. 0 reads as "not set".
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum NameplateField {
+    /// `nameplate.power` (W): rated mechanical output.
+    Power,
+    /// `nameplate.voltage` (V RMS, line to line) of the connection used.
+    Voltage,
+    /// `nameplate.current` (A RMS, line) at that voltage.
+    Current,
+    /// `nameplate.frequency` (Hz): rated supply frequency.
+    Frequency,
+    /// `nameplate.speed` (rpm): rated speed.
+    Speed,
+}
+
+impl NameplateField {
+    /// Every field, in the plate's order.
+    pub const ALL: [NameplateField; 5] = [
+        Self::Power,
+        Self::Voltage,
+        Self::Current,
+        Self::Frequency,
+        Self::Speed,
+    ];
+
+    /// The name a request uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Power => "nameplate.power",
+            Self::Voltage => "nameplate.voltage",
+            Self::Current => "nameplate.current",
+            Self::Frequency => "nameplate.frequency",
+            Self::Speed => "nameplate.speed",
+        }
+    }
+
+    /// Its unit.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Self::Power => "W",
+            Self::Voltage => "V",
+            Self::Current => "A",
+            Self::Frequency => "Hz",
+            Self::Speed => "rpm",
+        }
+    }
+
+    /// The field of a name.
+    pub fn from_name(name: &[u8]) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| f.name().as_bytes() == name)
+    }
+
+    /// Its value in `n` (0: not set).
+    pub fn get(self, n: &Nameplate) -> f32 {
+        match self {
+            Self::Power => n.power,
+            Self::Voltage => n.voltage,
+            Self::Current => n.current,
+            Self::Frequency => n.frequency,
+            Self::Speed => n.speed,
+        }
+    }
+
+    /// `n` with the field set to `v`, or what `v` must be.
+    pub fn set(self, n: &Nameplate, v: f32) -> Result<Nameplate, &'static str> {
+        let ok = match self {
+            Self::Frequency => (1.0..=1000.0).contains(&v),
+            _ => v.is_finite() && v > 0.0,
+        };
+        if !ok {
+            return Err(match self {
+                Self::Frequency => "in [1, 1000]",
+                _ => "finite and > 0",
+            });
+        }
+        let mut out = *n;
+        match self {
+            Self::Power => out.power = v,
+            Self::Voltage => out.voltage = v,
+            Self::Current => out.current = v,
+            Self::Frequency => out.frequency = v,
+            Self::Speed => out.speed = v,
+        }
+        Ok(out)
+    }
+
+    /// The first field of `n` not set.
+    pub fn unset(n: &Nameplate) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| f.get(n) == 0.0)
+    }
+}
+
+/// A nameplate with no field set.
+pub const NO_NAMEPLATE: Nameplate = Nameplate {
+    power: 0.0,
+    voltage: 0.0,
+    current: 0.0,
+    frequency: 0.0,
+    speed: 0.0,
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -172,6 +278,26 @@ mod tests {
                 assert_ne!(p.name(), q.name());
             }
         }
+    }
+
+    #[test]
+    fn nameplate_fields_round_trip_and_refuse_bad_values() {
+        let mut n = NO_NAMEPLATE;
+        assert_eq!(NameplateField::unset(&n), Some(NameplateField::Power));
+        for (f, v) in NameplateField::ALL.into_iter().zip([2238.0, 220.0, 8.5, 60.0, 1710.0]) {
+            assert_eq!(NameplateField::from_name(f.name().as_bytes()), Some(f));
+            n = f.set(&n, v).unwrap();
+            assert_eq!(f.get(&n), v);
+            assert_eq!(f.set(&n, f32::NAN), Err(if f == NameplateField::Frequency {
+                "in [1, 1000]"
+            } else {
+                "finite and > 0"
+            }));
+            assert!(f.set(&n, 0.0).is_err(), "{}", f.name());
+        }
+        assert_eq!(NameplateField::unset(&n), None);
+        assert!(NameplateField::Frequency.set(&n, 1001.0).is_err());
+        assert!(ParamId::from_name(b"nameplate.power").is_none());
     }
 
     #[test]

@@ -9,9 +9,11 @@
 //! |---|---|
 //! | `i` | identify: firmware, board profile, PWM frequency |
 //! | `m idle` / `m speed` / `m position` / `m calibrate` | drive mode |
-//! | `x` | stop now (inverter off, idle) |
+//! | `m commission` | identify the motor from its nameplate and design the drive (see [`crate::console`]) |
+//! | `x` | stop now (inverter off, idle; aborts a commissioning) |
 //! | `r s <rad/s>` / `r p <rad>` | speed or position reference |
 //! | `g <param>` / `s <param> <value>` | get or set a parameter (see [`crate::params`]) |
+//! | `g nameplate.<f>` / `s nameplate.<f> <value>` | the motor's nameplate: `power` (W), `voltage` (V), `current` (A), `frequency` (Hz), `speed` (rpm) |
 //! | `f` / `f clear` | fault status / clear the latched fault |
 //! | `t <Hz>` | telemetry rate, 0 to 100 (0: off; what 115 200 Bd carries) |
 //! | `l` | current-loop load: last and longest run, budget (CPU cycles) |
@@ -25,12 +27,13 @@
 //! checksum is refused; a request with one gets a reply with one.
 //!
 //! Replies: `ok`, `ok <value>`, or `err <reason>`; unsolicited lines start
-//! with `fault` and `T` (telemetry). A refused request changes nothing.
+//! with `fault`, `T` (telemetry) and `commission` (its progress and
+//! result; its failure is an unsolicited `err commission <stage>: …`). A refused request changes nothing.
 
 use core::fmt::{self, Write};
 
 use crate::fmt::Sci;
-use crate::params::ParamId;
+use crate::params::{NameplateField, ParamId};
 
 /// Longest accepted line, without its terminator.
 pub const MAX_LINE: usize = 96;
@@ -52,14 +55,17 @@ pub enum ModeArg {
     Position,
     /// Measure the current-sensor offsets (from idle).
     Calibrate,
+    /// The commissioning sequence (from idle, the nameplate set).
+    Commission,
 }
 
 impl ModeArg {
-    const ALL: [(ModeArg, &'static str); 4] = [
+    const ALL: [(ModeArg, &'static str); 5] = [
         (ModeArg::Idle, "idle"),
         (ModeArg::Speed, "speed"),
         (ModeArg::Position, "position"),
         (ModeArg::Calibrate, "calibrate"),
+        (ModeArg::Commission, "commission"),
     ];
 
     /// The word of the mode.
@@ -88,6 +94,10 @@ pub enum Request {
     Get(ParamId),
     /// `s <param> <value>`.
     Set(ParamId, f32),
+    /// `g nameplate.<field>`.
+    GetNameplate(NameplateField),
+    /// `s nameplate.<field> <value>`.
+    SetNameplate(NameplateField, f32),
     /// `f`.
     FaultStatus,
     /// `f clear`.
@@ -238,12 +248,19 @@ pub fn parse(line: &[u8]) -> Result<Line, ProtoError> {
         },
         b"g" => {
             let w = words.next().ok_or(ProtoError::MissingArgument)?;
-            Request::Get(ParamId::from_name(w).ok_or(ProtoError::UnknownParam)?)
+            match (ParamId::from_name(w), NameplateField::from_name(w)) {
+                (Some(p), _) => Request::Get(p),
+                (None, Some(f)) => Request::GetNameplate(f),
+                (None, None) => return Err(ProtoError::UnknownParam),
+            }
         }
         b"s" => {
             let w = words.next().ok_or(ProtoError::MissingArgument)?;
-            let p = ParamId::from_name(w).ok_or(ProtoError::UnknownParam)?;
-            Request::Set(p, number(words.next())?)
+            match (ParamId::from_name(w), NameplateField::from_name(w)) {
+                (Some(p), _) => Request::Set(p, number(words.next())?),
+                (None, Some(f)) => Request::SetNameplate(f, number(words.next())?),
+                (None, None) => return Err(ProtoError::UnknownParam),
+            }
         }
         b"f" => match words.next() {
             None => Request::FaultStatus,
@@ -285,6 +302,8 @@ impl fmt::Display for Request {
             Self::PositionRef(v) => write!(f, "r p {}", Sci(v)),
             Self::Get(p) => write!(f, "g {}", p.name()),
             Self::Set(p, v) => write!(f, "s {} {}", p.name(), Sci(v)),
+            Self::GetNameplate(n) => write!(f, "g {}", n.name()),
+            Self::SetNameplate(n, v) => write!(f, "s {} {}", n.name(), Sci(v)),
             Self::FaultStatus => f.write_str("f"),
             Self::FaultClear => f.write_str("f clear"),
             Self::Telemetry(hz) => write!(f, "t {hz}"),
@@ -318,7 +337,7 @@ mod tests {
 
     #[test]
     fn requests_parse() {
-        let cases: [(&[u8], Request); 12] = [
+        let cases: [(&[u8], Request); 15] = [
             (b"i", Request::Info),
             (b"m speed", Request::Mode(ModeArg::Speed)),
             (b"  m   position ", Request::Mode(ModeArg::Position)),
@@ -337,6 +356,15 @@ mod tests {
             (b"save", Request::Save),
             (b" load", Request::Recall),
             (b"defaults", Request::Defaults),
+            (b"m commission", Request::Mode(ModeArg::Commission)),
+            (
+                b"s nameplate.speed 1710",
+                Request::SetNameplate(NameplateField::Speed, 1710.0),
+            ),
+            (
+                b"g nameplate.power",
+                Request::GetNameplate(NameplateField::Power),
+            ),
         ];
         for (text, req) in cases {
             let line = parse(text).unwrap();

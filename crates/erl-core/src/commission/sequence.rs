@@ -1,16 +1,12 @@
 //! The whole commissioning, from a nameplate to a designed drive: the stages
 //! of this module's siblings run one after another through one [`Drive`].
 //!
-//! [`Sequence::poll`] is called once per PWM period *outside* the control
-//! interrupt (before or after [`Drive::step`], from the main loop on the
-//! board, from the simulation's hook on the host): it starts each stage,
-//! waits for its outcome, evaluates the measurement (the curve fits and the
-//! design are far too long for the interrupt) and starts the next. The order:
+//! The order:
 //!
 //! 1. the nameplate: its pole pairs from the rated frequency and speed;
 //! 2. standstill ([`Stage::DcLevels`], [`Stage::Inductance`]): R_s, the
 //!    inverter's error, the magnetizing curve, R_R, L_σ; the rated-flux
-//!    point on the curve ([`rated_flux`]) gives L_M;
+//!    point on the curve ([`rated_flux`](super::rated_flux)) gives L_M;
 //! 3. the encoder ([`Stage::Encoder`]), shaft free, the field turned at a
 //!    tenth of the rated frequency with the identified magnetizing current;
 //! 4. the mechanics ([`Stage::Mechanics`]): the drive designed from the
@@ -18,28 +14,55 @@
 //!    ([`inertia_guess`]) runs speed-controlled ramps; J and f_v; when J is
 //!    far from the guess the drive is designed again with it and the stage
 //!    repeated;
-//! 5. the final design ([`design_with`]) from everything identified, with
-//!    the inverter's identified voltage error fed forward.
+//! 5. the final design ([`design_with`](crate::design::design_with)) from
+//!    everything identified, with the inverter's identified voltage error
+//!    fed forward.
 //!
 //! Every failure stops the sequence with the inverter off (the drive idle,
 //! or faulted if its protection tripped) and a [`SequenceError`] naming the
 //! stage. Nothing is stored: saving the result is the caller's decision.
+//!
+//! # Two calls: the drive's part and the long part
+//! The sequence is driven once per PWM period *outside* the control
+//! interrupt, and split so that the part that needs the drive is short:
+//!
+//! - [`Sequence::advance`] needs the [`Drive`] and is short (a few
+//!   comparisons and copies; in the mechanical stage one step of its
+//!   ramps): it starts a stage, steps the mechanical one, sees a stage end
+//!   and *copies* its outcome, or applies what an evaluation prepared (a
+//!   stage's plan, a built configuration swapped in, a run command). On the
+//!   board it runs under the drive's lock, which holds the current-loop
+//!   interrupt off only for that long.
+//! - [`Sequence::evaluate`] does not take the drive: the standstill fits,
+//!   the rated-flux point, the gain designs and their
+//!   [`DriveSettings::try_build`](crate::drive::DriveSettings::try_build),
+//!   milliseconds on a Cortex-M4F. It runs when [`Sequence::needs_evaluation`]
+//!   says so, without any lock, at low priority; the next `advance` applies
+//!   its result. Meanwhile `advance` only watches the drive for a fault (the
+//!   drive is idle between stages).
+//! - [`Sequence::poll`] is both in one call (`advance`, then `evaluate` and
+//!   `advance` again when there is something to evaluate): the simulation's
+//!   hook uses it, where nothing waits for the call. Its timing is the
+//!   split one's with the evaluation taking no time.
 
-use core::fmt;
+mod evaluate;
+mod outcome;
 
-use super::encoder::{EncoderCheckSettings, EncoderResult};
-use super::mechanics::{Mechanics, MechanicsOutput, MechanicsResult, MechanicsSettings};
-use super::standstill::{StandstillResult, StandstillSettings};
-use super::{IdError, RatedFlux, Reason, Stage, rated_flux};
-use crate::design::{Board, Design, DesignError, Duty, Nameplate, Rated, design_with};
+pub use outcome::{Commissioned, Progress, SequenceError};
+
+use super::encoder::{EncoderCheckPlan, EncoderResult};
+use super::mechanics::{Mechanics, MechanicsOutput, MechanicsResult};
+use super::standstill::{Standstill, StandstillResult, StandstillSettings};
+use super::{IdError, RatedFlux, Reason, Stage};
+use crate::design::{Board, DesignError, Duty, Nameplate, Rated};
 use crate::drive::{
-    CommandError, CommissionDone, CommissionStage, ControlMode, Drive, InverterCompensation, Mode,
-    SpeedReference,
+    Command, CommandError, CommissionDone, CommissionStage, ControlMode, CurrentSensing, Drive,
+    DriveConfig, DriveSettings, Mode, SpeedReference,
 };
+use crate::svm::SvmSettings;
 use crate::error::ParamError;
 use crate::fault::Fault;
 use crate::math;
-use crate::motor::MotorParams;
 
 /// What the sequence needs: the nameplate, the board, the duty to design
 /// for.
@@ -54,107 +77,6 @@ pub struct SequenceSettings {
     pub duty: Duty,
     /// DC levels of the standstill stage (4..=9).
     pub levels: u32,
-}
-
-/// Why the sequence stopped.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum SequenceError {
-    /// A stage refused its measurement or did not finish.
-    Stage(IdError),
-    /// The drive's protection tripped during `stage`: the inverter is off
-    /// and the fault latched.
-    Fault {
-        /// The stage that was running.
-        stage: Stage,
-        /// The latched fault.
-        fault: Fault,
-    },
-    /// The drive refused to start `stage` (a fault latched before it, or
-    /// the drive not idle).
-    Refused {
-        /// The stage.
-        stage: Stage,
-        /// Why.
-        error: CommandError,
-    },
-    /// The settings of `stage` or the design were refused: the identified
-    /// parameters do not make a drive.
-    Design {
-        /// The stage whose result fed the refused design or settings.
-        stage: Stage,
-        /// The design's error.
-        error: DesignError,
-    },
-}
-
-impl SequenceError {
-    /// The stage that stopped.
-    pub fn stage(&self) -> Stage {
-        match self {
-            Self::Stage(e) => e.stage,
-            Self::Fault { stage, .. }
-            | Self::Refused { stage, .. }
-            | Self::Design { stage, .. } => *stage,
-        }
-    }
-}
-
-impl fmt::Display for SequenceError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::Stage(e) => write!(f, "{e}"),
-            Self::Fault { stage, fault } => {
-                write!(f, "{}: protection tripped: {:?}", stage.name(), fault.kind)
-            }
-            Self::Refused { stage, error } => {
-                write!(
-                    f,
-                    "{}: the drive refused the stage: {error:?}",
-                    stage.name()
-                )
-            }
-            Self::Design { stage, error } => write!(f, "{}: {error}", stage.name()),
-        }
-    }
-}
-
-impl core::error::Error for SequenceError {}
-
-/// Everything identified, and the drive designed from it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Commissioned {
-    /// The rated point from the nameplate.
-    pub rated: Rated,
-    /// The standstill stages' results.
-    pub standstill: StandstillResult,
-    /// The rated-flux point on the identified curve.
-    pub rated_flux: RatedFlux,
-    /// The encoder check.
-    pub encoder: EncoderResult,
-    /// The mechanical stage (the last pass).
-    pub mechanics: MechanicsResult,
-    /// The identified motor in the inverse-Γ form the controller uses:
-    /// L_m = L_r = L_M, L_s = L_σ + L_M, R_r = R_R; ψ_r* the designed one.
-    pub motor: MotorParams,
-    /// The inverter's identified voltage error per phase (V), fed forward
-    /// by [`InverterCompensation::PhaseError`].
-    pub phase_error: f32,
-    /// The design (its settings are the drive's new settings).
-    pub design: Design,
-    /// Passes of the mechanical stage (2 when J was far from the guess).
-    pub mechanics_passes: u32,
-}
-
-/// What [`Sequence::poll`] reports.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[allow(clippy::large_enum_variant)]
-pub enum Progress {
-    /// `stage` is running.
-    Running(Stage),
-    /// Finished: the drive is idle with the designed settings.
-    Done(Commissioned),
-    /// Stopped: the inverter is off.
-    Failed(SequenceError),
 }
 
 /// The inertia (kg·m²) the first speed-controlled runs are designed with,
@@ -172,6 +94,64 @@ pub fn inertia_guess(t_rated: f32) -> f32 {
 /// the mechanical stage with the drive designed for the identified J.
 pub const INERTIA_REDESIGN_RATIO: f32 = 2.0;
 
+/// What is known once the standstill and encoder stages have run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Electrical {
+    standstill: StandstillResult,
+    rated_flux: RatedFlux,
+    encoder: EncoderResult,
+}
+
+/// A stage's outcome, copied out of the drive, waiting for
+/// [`Sequence::evaluate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)]
+enum Job {
+    /// The standstill measurement: fits, plausibility, the rated-flux
+    /// point, the encoder stage's plan.
+    Standstill(Standstill),
+    /// The encoder checked: the first design, the mechanical stage's plan.
+    Encoder {
+        standstill: StandstillResult,
+        rated_flux: RatedFlux,
+        encoder: EncoderResult,
+    },
+    /// A mechanical pass done: a second pass or the final design.
+    Mechanics {
+        known: Electrical,
+        result: MechanicsResult,
+        j_design: f32,
+        pass: u32,
+    },
+}
+
+/// What an evaluation prepared, for the next [`Sequence::advance`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)]
+enum Action {
+    /// Start the encoder stage.
+    Encoder {
+        standstill: StandstillResult,
+        rated_flux: RatedFlux,
+        plan: EncoderCheckPlan,
+    },
+    /// Swap in the designed configuration and run a mechanical pass.
+    Mechanics {
+        known: Electrical,
+        cfg: DriveConfig,
+        run: Mechanics,
+        j_design: f32,
+        pass: u32,
+    },
+    /// Swap in the final configuration: done.
+    Finish {
+        cfg: DriveConfig,
+        done: Commissioned,
+    },
+    /// The evaluation refused the measurement or the design.
+    Fail(SequenceError),
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[allow(clippy::large_enum_variant)]
 enum State {
@@ -182,14 +162,14 @@ enum State {
         rated_flux: RatedFlux,
     },
     Mechanics {
-        standstill: StandstillResult,
-        rated_flux: RatedFlux,
-        encoder: EncoderResult,
+        known: Electrical,
         run: Mechanics,
         j_design: f32,
         pass: u32,
         result: Option<MechanicsResult>,
     },
+    Evaluate(Job),
+    Apply(Action),
     Finished(Progress),
 }
 
@@ -198,6 +178,9 @@ enum State {
 pub struct Sequence {
     s: SequenceSettings,
     rated: Rated,
+    /// The board's current sensing and modulator, kept in every designed
+    /// configuration ([`Sequence::keeping_board_settings`]).
+    board_settings: Option<(CurrentSensing, SvmSettings)>,
     state: State,
 }
 
@@ -213,8 +196,23 @@ impl Sequence {
         Ok(Self {
             s,
             rated,
+            board_settings: None,
             state: State::Start,
         })
+    }
+
+    /// The sequence designing configurations that keep `base`'s current
+    /// sensing and modulator settings (board facts the design does not
+    /// decide: a firmware's sampling-window selection and duty limit);
+    /// without it they are [`DriveSettings::digital`]'s.
+    pub fn keeping_board_settings(mut self, base: &DriveSettings) -> Self {
+        self.board_settings = Some((base.sensing, base.svm));
+        self
+    }
+
+    /// The settings the sequence was built with.
+    pub fn settings(&self) -> &SequenceSettings {
+        &self.s
     }
 
     /// The rated point derived from the nameplate.
@@ -226,11 +224,35 @@ impl Sequence {
     pub fn stage(&self) -> Stage {
         match self.state {
             State::Start => Stage::Nameplate,
-            State::Standstill => Stage::DcLevels,
-            State::Encoder { .. } => Stage::Encoder,
-            State::Mechanics { .. } => Stage::Mechanics,
+            State::Standstill
+            | State::Evaluate(Job::Standstill(_))
+            | State::Apply(Action::Encoder { .. }) => Stage::DcLevels,
+            State::Encoder { .. } | State::Evaluate(Job::Encoder { .. }) => Stage::Encoder,
+            State::Apply(Action::Fail(e)) => e.stage(),
             State::Finished(Progress::Failed(e)) => e.stage(),
-            State::Finished(_) => Stage::Mechanics,
+            State::Mechanics { .. }
+            | State::Evaluate(Job::Mechanics { .. })
+            | State::Apply(_)
+            | State::Finished(_) => Stage::Mechanics,
+        }
+    }
+
+    /// A stage's outcome waits for [`evaluate`](Self::evaluate).
+    pub fn needs_evaluation(&self) -> bool {
+        matches!(self.state, State::Evaluate(_))
+    }
+
+    /// The sequence has finished (done or failed).
+    pub fn is_finished(&self) -> bool {
+        matches!(self.state, State::Finished(_))
+    }
+
+    /// How it finished ([`Progress::Done`] or [`Progress::Failed`]), or
+    /// `None` while it runs.
+    pub fn outcome(&self) -> Option<Progress> {
+        match self.state {
+            State::Finished(p) => Some(p),
+            _ => None,
         }
     }
 
@@ -246,13 +268,27 @@ impl Sequence {
         0.9 * self.s.board.u_dc / SQRT_3
     }
 
-    /// Advances the sequence by one period; call it once per PWM period
-    /// outside the control interrupt. The drive's commands it sends are
-    /// those a user would (stop, a stage, reconfigure, run, references).
+    /// [`advance`](Self::advance), and when a stage's outcome is waiting,
+    /// [`evaluate`](Self::evaluate) and `advance` again: everything in one
+    /// call, for a caller that nothing waits for (the simulation).
     pub fn poll(&mut self, drive: &mut Drive) -> Progress {
+        let p = self.advance(drive);
+        if self.needs_evaluation() {
+            self.evaluate();
+            return self.advance(drive);
+        }
+        p
+    }
+
+    /// The drive's part of one period (short; see the module's
+    /// documentation): call it once per PWM period outside the control
+    /// interrupt. The drive's commands it sends are those a user would
+    /// (stop, a stage, reconfigure, run, references). While an outcome
+    /// waits for [`evaluate`](Self::evaluate) it only watches for a fault.
+    pub fn advance(&mut self, drive: &mut Drive) -> Progress {
         let p = match self.state {
             State::Finished(p) => return p,
-            _ => self.advance(drive),
+            _ => self.step_state(drive),
         };
         match p {
             Ok(Some(p)) => {
@@ -263,7 +299,7 @@ impl Sequence {
             Err(e) => {
                 // The inverter off: a failed stage has already stopped it;
                 // a speed-controlled run is stopped here.
-                let _ = drive.command(crate::drive::Command::Stop);
+                let _ = drive.command(Command::Stop);
                 let p = Progress::Failed(e);
                 self.state = State::Finished(p);
                 p
@@ -271,7 +307,20 @@ impl Sequence {
         }
     }
 
-    fn advance(&mut self, drive: &mut Drive) -> Result<Option<Progress>, SequenceError> {
+    /// The long part (see the module's documentation): evaluates the
+    /// outcome that [`advance`](Self::advance) copied, without the drive.
+    /// Nothing to do unless [`needs_evaluation`](Self::needs_evaluation).
+    pub fn evaluate(&mut self) {
+        if let State::Evaluate(job) = self.state {
+            let action = match self.evaluate_job(&job) {
+                Ok(a) => a,
+                Err(e) => Action::Fail(e),
+            };
+            self.state = State::Apply(action);
+        }
+    }
+
+    fn step_state(&mut self, drive: &mut Drive) -> Result<Option<Progress>, SequenceError> {
         let stage = self.stage();
         if drive.mode() == Mode::Fault {
             let fault = drive.fault().unwrap_or(Fault {
@@ -289,11 +338,10 @@ impl Sequence {
                 fault,
             });
         }
-        let t_s = self.s.board.t_s;
         match self.state {
             State::Start => {
                 let plan = StandstillSettings {
-                    t_s,
+                    t_s: self.s.board.t_s,
                     i_max: self.i_test(),
                     z_base: self.rated.v_phase / self.rated.i_peak,
                     omega_rated: self.rated.omega_e,
@@ -304,12 +352,9 @@ impl Sequence {
                 .try_build()
                 .map_err(|e| settings_error(Stage::DcLevels, e))?;
                 drive
-                    .command(crate::drive::Command::Stop)
+                    .command(Command::Stop)
                     .and_then(|_| drive.commission(CommissionStage::Standstill(plan)))
-                    .map_err(|error| SequenceError::Refused {
-                        stage: Stage::DcLevels,
-                        error,
-                    })?;
+                    .map_err(|error| refused(Stage::DcLevels, error))?;
                 self.state = State::Standstill;
                 Ok(None)
             }
@@ -317,52 +362,10 @@ impl Sequence {
                 let Some(outcome) = finished(drive) else {
                     return Ok(None);
                 };
-                let m = match outcome? {
-                    CommissionDone::Standstill(m) => m,
-                    CommissionDone::Encoder(_) => {
-                        return Err(SequenceError::Stage(IdError::new(
-                            Stage::DcLevels,
-                            Reason::Implausible,
-                            0.0,
-                        )));
-                    }
+                let CommissionDone::Standstill(m) = outcome? else {
+                    return Err(implausible(Stage::DcLevels, 0.0));
                 };
-                let standstill = m.result().map_err(SequenceError::Stage)?;
-                self.plausible(&standstill)?;
-                let rated_flux = rated_flux(&standstill, self.rated.v_phase, self.rated.omega_e)
-                    .map_err(SequenceError::Stage)?;
-                let z = self.rated.v_phase / self.rated.i_peak;
-                let x_m = rated_flux.l_m * self.rated.omega_e;
-                if !(x_m > 0.3 * z && x_m < 30.0 * z) {
-                    return Err(SequenceError::Stage(IdError::new(
-                        Stage::DcLevels,
-                        Reason::Implausible,
-                        rated_flux.l_m,
-                    )));
-                }
-                let plan = EncoderCheckSettings {
-                    t_s,
-                    i_m: math::min(rated_flux.i_m, self.i_test()),
-                    omega_f: 0.1 * self.rated.omega_e,
-                    n_p: self.rated.n_p,
-                    counts: self.s.board.encoder_counts_per_rev,
-                    l_sigma: standstill.l_sigma,
-                    r: standstill.r_s + standstill.r_r,
-                    v_max: self.v_max(),
-                    timeout: 20.0 + 40.0 * core::f32::consts::TAU / (0.1 * self.rated.omega_e),
-                }
-                .try_build()
-                .map_err(|e| settings_error(Stage::Encoder, e))?;
-                drive
-                    .commission(CommissionStage::Encoder(plan))
-                    .map_err(|error| SequenceError::Refused {
-                        stage: Stage::Encoder,
-                        error,
-                    })?;
-                self.state = State::Encoder {
-                    standstill,
-                    rated_flux,
-                };
+                self.state = State::Evaluate(Job::Standstill(m));
                 Ok(None)
             }
             State::Encoder {
@@ -372,70 +375,37 @@ impl Sequence {
                 let Some(outcome) = finished(drive) else {
                     return Ok(None);
                 };
-                let encoder = match outcome? {
-                    CommissionDone::Encoder(r) => r,
-                    CommissionDone::Standstill(_) => {
-                        return Err(SequenceError::Stage(IdError::new(
-                            Stage::Encoder,
-                            Reason::Implausible,
-                            0.0,
-                        )));
-                    }
+                let CommissionDone::Encoder(encoder) = outcome? else {
+                    return Err(implausible(Stage::Encoder, 0.0));
                 };
-                let j_design = inertia_guess(self.rated.torque);
-                let motor = self.motor(&standstill, &rated_flux, j_design, 0.0);
-                let run = self.start_mechanics(drive, &motor, &standstill)?;
-                self.state = State::Mechanics {
+                self.state = State::Evaluate(Job::Encoder {
                     standstill,
                     rated_flux,
                     encoder,
-                    run,
-                    j_design,
-                    pass: 1,
-                    result: None,
-                };
+                });
                 Ok(None)
             }
             State::Mechanics {
-                standstill,
-                rated_flux,
-                encoder,
+                known,
                 ref mut run,
                 j_design,
                 pass,
                 ref mut result,
             } => {
-                if let Some(r) = *result {
-                    // Stopping: wait for standstill of the command, then
-                    // decide on a second pass or the final design.
-                    let ratio = r.j / j_design;
-                    if pass == 1
-                        && !(1.0 / INERTIA_REDESIGN_RATIO..=INERTIA_REDESIGN_RATIO).contains(&ratio)
-                    {
-                        let motor = self.motor(&standstill, &rated_flux, r.j, r.f_v);
-                        let run = self.start_mechanics(drive, &motor, &standstill)?;
-                        self.state = State::Mechanics {
-                            standstill,
-                            rated_flux,
-                            encoder,
-                            run,
-                            j_design: r.j,
-                            pass: 2,
-                            result: None,
-                        };
-                        return Ok(None);
-                    }
-                    let done = self.finish(drive, standstill, rated_flux, encoder, r, pass)?;
-                    return Ok(Some(Progress::Done(done)));
+                if let Some(result) = *result {
+                    // Stopped: a second pass or the final design.
+                    self.state = State::Evaluate(Job::Mechanics {
+                        known,
+                        result,
+                        j_design,
+                        pass,
+                    });
+                    return Ok(None);
                 }
                 if !matches!(drive.mode(), Mode::Speed) {
                     // Calibrating or magnetizing: the reference stays at 0.
                     if drive.mode() == Mode::Idle {
-                        return Err(SequenceError::Stage(IdError::new(
-                            Stage::Mechanics,
-                            Reason::Implausible,
-                            0.0,
-                        )));
+                        return Err(implausible(Stage::Mechanics, 0.0));
                     }
                     return Ok(None);
                 }
@@ -444,173 +414,77 @@ impl Sequence {
                     .step(tel.omega, tel.t_e_est)
                     .map_err(SequenceError::Stage)?
                 {
-                    MechanicsOutput::Reference(r) => {
-                        drive
-                            .set_speed_reference(r)
-                            .map_err(|error| SequenceError::Refused {
-                                stage: Stage::Mechanics,
-                                error,
-                            })?
-                    }
+                    MechanicsOutput::Reference(r) => drive
+                        .set_speed_reference(r)
+                        .map_err(|error| refused(Stage::Mechanics, error))?,
                     MechanicsOutput::Done(r) => {
                         if !(r.j.is_finite() && r.j > 0.0 && r.f_v.is_finite()) {
-                            return Err(SequenceError::Stage(IdError::new(
-                                Stage::Mechanics,
-                                Reason::Implausible,
-                                r.j,
-                            )));
+                            return Err(implausible(Stage::Mechanics, r.j));
                         }
                         let _ = drive.set_speed_reference(SpeedReference::default());
-                        let _ = drive.command(crate::drive::Command::Stop);
+                        let _ = drive.command(Command::Stop);
                         *result = Some(r);
                     }
                 }
                 Ok(None)
             }
+            State::Evaluate(_) => Ok(None),
+            State::Apply(action) => self.apply(drive, action),
             State::Finished(p) => Ok(Some(p)),
         }
     }
 
-    /// Results a motor of this nameplate cannot have, refused by stage: R_s
-    /// and L_σ against the impedance base (R_s in 0.1–30 % of it, the
-    /// reactance ω_n·L_σ in 1–50 %, R_R in 0.1–30 %).
-    fn plausible(&self, r: &StandstillResult) -> Result<(), SequenceError> {
-        let z = self.rated.v_phase / self.rated.i_peak;
-        let within = |x: f32, lo: f32, hi: f32| x.is_finite() && x > lo * z && x < hi * z;
-        let bad = |stage, v| {
-            Err(SequenceError::Stage(IdError::new(
-                stage,
-                Reason::Implausible,
-                v,
-            )))
-        };
-        if !within(r.r_s, 0.001, 0.3) {
-            return bad(Stage::DcLevels, r.r_s);
-        }
-        if !within(r.r_r, 0.001, 0.3) {
-            return bad(Stage::DcLevels, r.r_r);
-        }
-        if !within(r.l_sigma * self.rated.omega_e, 0.01, 0.5) {
-            return bad(Stage::Inductance, r.l_sigma);
-        }
-        Ok(())
-    }
-
-    /// The identified motor in the inverse-Γ form.
-    fn motor(&self, r: &StandstillResult, f: &RatedFlux, j: f32, f_v: f32) -> MotorParams {
-        MotorParams {
-            r_s: r.r_s,
-            r_r: r.r_r,
-            l_s: r.l_sigma + f.l_m,
-            l_r: f.l_m,
-            l_m: f.l_m,
-            n_p: self.rated.n_p,
-            j,
-            f_v: math::max(f_v, 0.0),
-            psi_r_ref: f.psi_m,
-        }
-    }
-
-    fn design(&self, motor: &MotorParams, stage: Stage) -> Result<Design, SequenceError> {
-        design_with(motor, &self.s.nameplate, &self.s.board, &self.s.duty)
-            .map_err(|error| SequenceError::Design { stage, error })
-    }
-
-    /// The drive designed for `motor`, in speed control, and the mechanical
-    /// stage for it.
-    fn start_mechanics(
-        &self,
-        drive: &mut Drive,
-        motor: &MotorParams,
-        r: &StandstillResult,
-    ) -> Result<Mechanics, SequenceError> {
-        let d = self.design(motor, Stage::Mechanics)?;
-        let mut settings = d.settings;
-        settings.inverter_compensation = self.compensation(r);
-        self.apply(drive, &settings, Stage::Mechanics)?;
-        let omega_n = self.rated.omega;
-        let plan = MechanicsSettings {
-            t_s: self.s.board.t_s,
-            omega: [0.2 * omega_n, 0.5 * omega_n],
-            t_max: d.t_max,
-            accel: 0.25 * d.t_max / motor.j,
-            pairs: 3,
-            timeout: 60.0,
-        }
-        .try_build()
-        .map_err(|e| settings_error(Stage::Mechanics, e))?;
-        drive
-            .command(crate::drive::Command::Run(ControlMode::Speed))
-            .map_err(|error| SequenceError::Refused {
-                stage: Stage::Mechanics,
-                error,
-            })?;
-        Ok(Mechanics::new(plan))
-    }
-
-    /// The identified inverter error fed forward per phase: the α-axis
-    /// error of the DC levels is 4/3 of a phase's (phase a carries i, b and
-    /// c −i/2 each, every leg losing the same voltage against its current),
-    /// building up over 2 % of the test current.
-    fn compensation(&self, r: &StandstillResult) -> InverterCompensation {
-        let volts = 0.75 * r.inverter_error;
-        if volts > 0.0 {
-            InverterCompensation::PhaseError {
-                volts,
-                i_0: 0.02 * self.i_test(),
-            }
-        } else {
-            InverterCompensation::Off
-        }
-    }
-
+    /// Applies what [`evaluate`](Self::evaluate) prepared: only drive
+    /// commands and a configuration swap.
     fn apply(
-        &self,
+        &mut self,
         drive: &mut Drive,
-        settings: &crate::drive::DriveSettings,
-        stage: Stage,
-    ) -> Result<(), SequenceError> {
-        let cfg = settings.try_build().map_err(|e| SequenceError::Design {
-            stage,
-            error: DesignError::Settings(e),
-        })?;
-        drive.reconfigure(cfg).map_err(|_| SequenceError::Refused {
-            stage,
-            error: CommandError::NotIdle,
-        })
-    }
-
-    fn finish(
-        &self,
-        drive: &mut Drive,
-        standstill: StandstillResult,
-        rated_flux: RatedFlux,
-        encoder: EncoderResult,
-        mechanics: MechanicsResult,
-        passes: u32,
-    ) -> Result<Commissioned, SequenceError> {
-        if drive.mode() != Mode::Idle {
-            let _ = drive.command(crate::drive::Command::Stop);
+        action: Action,
+    ) -> Result<Option<Progress>, SequenceError> {
+        match action {
+            Action::Encoder {
+                standstill,
+                rated_flux,
+                plan,
+            } => {
+                drive
+                    .commission(CommissionStage::Encoder(plan))
+                    .map_err(|error| refused(Stage::Encoder, error))?;
+                self.state = State::Encoder {
+                    standstill,
+                    rated_flux,
+                };
+                Ok(None)
+            }
+            Action::Mechanics {
+                known,
+                cfg,
+                run,
+                j_design,
+                pass,
+            } => {
+                swap(drive, cfg, Stage::Mechanics)?;
+                drive
+                    .command(Command::Run(ControlMode::Speed))
+                    .map_err(|error| refused(Stage::Mechanics, error))?;
+                self.state = State::Mechanics {
+                    known,
+                    run,
+                    j_design,
+                    pass,
+                    result: None,
+                };
+                Ok(None)
+            }
+            Action::Finish { cfg, done } => {
+                if drive.mode() != Mode::Idle {
+                    let _ = drive.command(Command::Stop);
+                }
+                swap(drive, cfg, Stage::Mechanics)?;
+                Ok(Some(Progress::Done(done)))
+            }
+            Action::Fail(e) => Err(e),
         }
-        let motor = self.motor(&standstill, &rated_flux, mechanics.j, mechanics.f_v);
-        let mut design = self.design(&motor, Stage::Mechanics)?;
-        design.settings.inverter_compensation = self.compensation(&standstill);
-        self.apply(drive, &design.settings, Stage::Mechanics)?;
-        let phase_error = match design.settings.inverter_compensation {
-            InverterCompensation::PhaseError { volts, .. } => volts,
-            InverterCompensation::Off => 0.0,
-        };
-        Ok(Commissioned {
-            rated: self.rated,
-            standstill,
-            rated_flux,
-            encoder,
-            mechanics,
-            motor: design.settings.motor,
-            phase_error,
-            design,
-            mechanics_passes: passes,
-        })
     }
 }
 
@@ -623,6 +497,21 @@ fn settings_error(stage: Stage, e: ParamError) -> SequenceError {
     }
 }
 
+fn refused(stage: Stage, error: CommandError) -> SequenceError {
+    SequenceError::Refused { stage, error }
+}
+
+fn implausible(stage: Stage, value: f32) -> SequenceError {
+    SequenceError::Stage(IdError::new(stage, Reason::Implausible, value))
+}
+
+/// Swaps a built configuration in (the drive idle).
+fn swap(drive: &mut Drive, cfg: DriveConfig, stage: Stage) -> Result<(), SequenceError> {
+    drive
+        .reconfigure(cfg)
+        .map_err(|_| refused(stage, CommandError::NotIdle))
+}
+
 /// The outcome of the stage that has just ended (the drive idle again).
 fn finished(drive: &Drive) -> Option<Result<CommissionDone, SequenceError>> {
     if drive.mode() != Mode::Idle {
@@ -631,9 +520,6 @@ fn finished(drive: &Drive) -> Option<Result<CommissionDone, SequenceError>> {
     Some(match drive.commission_outcome() {
         Some(Ok(d)) => Ok(d),
         Some(Err(e)) => Err(SequenceError::Stage(e)),
-        None => Err(SequenceError::Refused {
-            stage: Stage::DcLevels,
-            error: CommandError::NotIdle,
-        }),
+        None => Err(refused(Stage::DcLevels, CommandError::NotIdle)),
     })
 }

@@ -1,0 +1,299 @@
+//! The console's `m commission`, `x` during it, and its progress and result
+//! lines ([`crate::commission`] shares the sequence with the periodic
+//! context).
+//!
+//! - `m commission` is refused unless the drive is idle, the bus ready,
+//!   every `nameplate.*` field set and the plate consistent, and the bus
+//!   voltage within the fault limits: `err commission <why>`. Accepted, it
+//!   answers `ok commission u_dc=<V> i_max=<A>` (the bus measured now and
+//!   the continuous current limit the stages keep below).
+//! - While it runs, the console answers only `i`, `x`, `m idle`, `g`, `f`,
+//!   `t`, `l` and `b`; anything else gets `err commissioning: x aborts it`.
+//!   `x` (or `m idle`) aborts: inverter off, the settings in use before it
+//!   back in the drive.
+//! - Unsolicited lines: `commission stage <stage>` when the stage changes;
+//!   at the end `commission motor …`, `commission mechanics …` and
+//!   `commission done …` (the designed settings are then in use; `save`
+//!   writes them with the nameplate), or `err commission <stage>: <reason>`
+//!   (inverter off, the previous settings back). Numbers through
+//!   [`crate::fmt`]'s [`Sci`]/[`Fixed`], never `core`'s float formatting.
+
+use core::fmt::Write;
+
+use erl_core::commission::Stage;
+use erl_core::commission::sequence::{Progress, Sequence, SequenceError, SequenceSettings};
+use erl_core::design::Duty;
+use erl_core::{Mode, ReconfigureError};
+
+use super::{Console, DriveAccess, command_error};
+use crate::commission::board_of;
+use crate::fmt::{Fixed, Sci};
+use crate::params::NameplateField;
+use crate::protocol::{ModeArg, OutLine, Request};
+
+/// DC levels of the standstill stage (host-sim's default).
+pub const LEVELS: u32 = 6;
+
+/// What the console keeps of a commissioning to report it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct Report {
+    /// The stage last printed.
+    stage: Option<Stage>,
+    /// Lines of the outcome still to print.
+    pending: Option<Outcome>,
+    /// Of which this many are printed.
+    printed: u8,
+}
+
+/// The outcome's numbers (a few words of what the sequence returns).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Outcome {
+    Done {
+        r_s: f32,
+        l_sigma: f32,
+        r_r: f32,
+        l_m: f32,
+        psi: f32,
+        n_p: u32,
+        j: f32,
+        f_v: f32,
+        counts: u32,
+        direction: i8,
+        passes: u32,
+    },
+    Failed(SequenceError),
+}
+
+/// `err commission <stage>: <reason>`.
+fn failure(out: &mut OutLine, e: &SequenceError) {
+    let _ = write!(out, "err commission {}: ", e.stage().name());
+    let _ = match *e {
+        SequenceError::Stage(id) => write!(out, "{} (value {})", id.reason.text(), Sci(id.value)),
+        SequenceError::Fault { fault, .. } => write!(out, "protection tripped: {:?}", fault.kind),
+        SequenceError::Refused { error, .. } => {
+            write!(out, "the drive refused the stage: {}", command_error(error))
+        }
+        SequenceError::Design { error, .. } => {
+            let p = error.param();
+            write!(out, "{} must be {}", p.path, p.requirement)
+        }
+    };
+}
+
+impl Console {
+    /// Requests the console answers while a commissioning runs.
+    pub(super) fn allowed_while_commissioning(req: &Request) -> bool {
+        matches!(
+            req,
+            Request::Info
+                | Request::Stop
+                | Request::Mode(ModeArg::Idle)
+                | Request::Get(_)
+                | Request::GetNameplate(_)
+                | Request::FaultStatus
+                | Request::Telemetry(_)
+                | Request::Load
+                | Request::Stream(_)
+        )
+    }
+
+    /// `m commission`.
+    pub(super) fn start_commission(&mut self, drive: &mut impl DriveAccess, out: &mut OutLine) {
+        let e = |out: &mut OutLine, why: &str| {
+            let _ = write!(out, "err commission {why}");
+        };
+        if drive.commissioning(|_| ()).is_none() {
+            return e(out, "unavailable");
+        }
+        if !self.power_ready {
+            return e(out, "bus-not-ready");
+        }
+        let (mode, u_dc) = drive.with(|d| (d.mode(), d.telemetry().u_dc));
+        match mode {
+            Mode::Idle => {}
+            Mode::Fault => return e(out, "faulted: clear the fault first (f, f clear)"),
+            _ => return e(out, "not-idle: stop the drive first (x)"),
+        }
+        if let Some(f) = NameplateField::unset(&self.nameplate) {
+            let _ = write!(
+                out,
+                "err commission {} not set (s {} <{}>)",
+                f.name(),
+                f.name(),
+                f.unit()
+            );
+            return;
+        }
+        let l = &self.settings.limits;
+        if !(u_dc > l.u_dc_min && u_dc < l.u_dc_max) {
+            let _ = write!(
+                out,
+                "err commission bus u_dc={}V outside limits.u_dc_min..u_dc_max",
+                Fixed(u_dc, 1)
+            );
+            return;
+        }
+        let board = board_of(self.profile, &self.settings, u_dc);
+        let settings = SequenceSettings {
+            nameplate: self.nameplate,
+            board,
+            duty: Duty::DEFAULT,
+            levels: LEVELS,
+        };
+        match Sequence::new(settings) {
+            Err(err) => failure(out, &err),
+            Ok(seq) => {
+                let seq = seq.keeping_board_settings(&self.settings);
+                drive.commissioning(|c| c.start(seq));
+                self.report = Report::default();
+                let _ = write!(
+                    out,
+                    "ok commission u_dc={}V i_max={}A",
+                    Fixed(u_dc, 1),
+                    Fixed(board.i_max, 2)
+                );
+            }
+        }
+    }
+
+    /// `x` or `m idle`: a running commissioning is forgotten and the
+    /// settings in use before it are back in the drive (the caller has
+    /// stopped it). False if none ran.
+    pub(super) fn abort_commission(&mut self, drive: &mut impl DriveAccess) -> bool {
+        let active = drive
+            .commissioning(|c| {
+                let a = c.is_active();
+                c.abort();
+                a
+            })
+            .unwrap_or(false);
+        if active {
+            self.report = Report::default();
+            self.restore(drive);
+        }
+        active
+    }
+
+    /// The settings in use back in the drive (after a stage swapped in a
+    /// design of its own).
+    fn restore(&mut self, drive: &mut impl DriveAccess) {
+        if let Ok(cfg) = self.settings.try_build() {
+            let r: Result<(), ReconfigureError> = drive.with(|d| d.reconfigure(cfg));
+            let _ = r;
+        }
+    }
+
+    /// A commissioning is running (not yet finished and reported).
+    pub(super) fn commissioning(&mut self, drive: &mut impl DriveAccess) -> bool {
+        self.sync_commission(drive);
+        drive.commissioning(|c| c.is_active()).unwrap_or(false)
+    }
+
+    /// Takes a finished sequence's outcome: the designed settings adopted,
+    /// or the previous ones restored.
+    fn sync_commission(&mut self, drive: &mut impl DriveAccess) {
+        let Some(Some(p)) = drive.commissioning(|c| c.take_finished()) else {
+            return;
+        };
+        let outcome = match p {
+            Progress::Done(c) => {
+                // The sequence has swapped these in already.
+                self.settings = c.design.settings;
+                Outcome::Done {
+                    r_s: c.motor.r_s,
+                    l_sigma: c.standstill.l_sigma,
+                    r_r: c.motor.r_r,
+                    l_m: c.motor.l_m,
+                    psi: c.motor.psi_r_ref,
+                    n_p: c.motor.n_p,
+                    j: c.motor.j,
+                    f_v: c.motor.f_v,
+                    counts: c.encoder.counts,
+                    direction: c.encoder.direction,
+                    passes: c.mechanics_passes,
+                }
+            }
+            Progress::Failed(e) => {
+                self.restore(drive);
+                Outcome::Failed(e)
+            }
+            Progress::Running(_) => return,
+        };
+        self.report.pending = Some(outcome);
+        self.report.printed = 0;
+    }
+
+    /// The next unsolicited commissioning line, if any (call it until it
+    /// returns false): the stage when it changes, then the outcome's lines.
+    pub fn poll_commission(&mut self, drive: &mut impl DriveAccess, out: &mut OutLine) -> bool {
+        self.sync_commission(drive);
+        out.clear();
+        if let Some(Some(stage)) = drive.commissioning(|c| c.stage())
+            && stage != Stage::Nameplate
+            && self.report.stage != Some(stage)
+        {
+            self.report.stage = Some(stage);
+            let _ = write!(out, "commission stage {}", stage.name());
+            return true;
+        }
+        let Some(outcome) = self.report.pending else {
+            return false;
+        };
+        let line = self.report.printed;
+        self.report.printed += 1;
+        let _ = match (outcome, line) {
+            (Outcome::Failed(e), 0) => {
+                failure(out, &e);
+                Ok(())
+            }
+            (
+                Outcome::Done {
+                    r_s,
+                    l_sigma,
+                    r_r,
+                    l_m,
+                    psi,
+                    n_p,
+                    ..
+                },
+                0,
+            ) => write!(
+                out,
+                "commission motor r_s={}ohm l_sigma={}H r_r={}ohm l_m={}H psi_r={}Wb n_p={}",
+                Sci(r_s),
+                Sci(l_sigma),
+                Sci(r_r),
+                Sci(l_m),
+                Sci(psi),
+                n_p
+            ),
+            (
+                Outcome::Done {
+                    j,
+                    f_v,
+                    counts,
+                    direction,
+                    passes,
+                    ..
+                },
+                1,
+            ) => write!(
+                out,
+                "commission mechanics j={}kg_m2 f_v={}N_m_s encoder counts={} direction={} passes={}",
+                Sci(j),
+                Sci(f_v),
+                counts,
+                if direction < 0 { "-1" } else { "+1" },
+                passes
+            ),
+            (Outcome::Done { .. }, 2) => out.write_str(
+                "commission done: the designed settings are in use, not saved (save keeps them)",
+            ),
+            _ => {
+                self.report.pending = None;
+                return false;
+            }
+        };
+        true
+    }
+}
