@@ -235,8 +235,10 @@ fn an_injected_fault_is_reported_and_cleared() {
 #[test]
 fn start_commission_and_save_are_refused_in_plain_words() {
     let b = board(1.0);
+    // The firmware commissions now; without a nameplate it says what is
+    // missing, and the tool passes the refusal on.
     let (ok, _, err) = tool(&b, &["start", "commission", "--detach"]);
-    assert!(!ok && err.contains("no commissioning yet"), "{err}");
+    assert!(!ok && err.contains("nameplate.power not set"), "{err}");
     let (ok, _, err) = tool(&b, &["save"]);
     assert!(!ok && err.contains("cannot save parameters yet"), "{err}");
 }

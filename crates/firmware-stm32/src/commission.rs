@@ -110,6 +110,18 @@ impl Commissioning {
     }
 }
 
+/// The console context's part: when an outcome waits, the sequence is
+/// copied out (a short access), [`Sequence::evaluate`]d with nothing held,
+/// and put back. True if it evaluated something.
+pub fn evaluate_pending(access: &mut impl DriveAccess) -> bool {
+    let Some(Some((generation, mut seq))) = access.commissioning(|c| c.job()) else {
+        return false;
+    };
+    seq.evaluate();
+    access.commissioning(|c| c.finish_job(generation, seq));
+    true
+}
+
 /// The board as the design sees it, from the profile and the settings in
 /// use, with the bus `u_dc` (V) measured when commissioning starts:
 /// - the continuous current limit: the software trip over 1.5 (the smaller

@@ -21,8 +21,8 @@ use erl_core::{
     ReconfigureError, SpeedReference,
 };
 
-use crate::fmt::{Fixed, fixed, sci};
 use crate::commission::Commissioning;
+use crate::fmt::{Fixed, fixed, sci};
 use crate::params::{NO_NAMEPLATE, NameplateField, ParamId};
 use crate::profile::{BoardMismatch, BoardProfile};
 use crate::protocol::{self, ModeArg, OutLine, ProtoError, Request};
@@ -224,7 +224,9 @@ impl Console {
         let sealed = matches!(parsed, Ok(l) if l.checksummed);
         match parsed {
             Err(e) => Self::err(out, e.name()),
-            Ok(l) if !Self::allowed_while_commissioning(&l.request) && self.commissioning(drive) => {
+            Ok(l)
+                if !Self::allowed_while_commissioning(&l.request) && self.commissioning(drive) =>
+            {
                 Self::err(out, "commissioning: x aborts it");
             }
             Ok(l) => match l.request {

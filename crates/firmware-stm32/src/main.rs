@@ -4,9 +4,16 @@
 //! |---|---|---|
 //! | `break_isr` (TIM1_BRK) | 16 | the hardware overcurrent tripped: note it, disarm (TIM1 has already cleared MOE) |
 //! | `current_loop` (ADC1_2) | 15 | one `Drive::step` per PWM period, deadline check |
+//! | `commission_poll` | 14 | while commissioning: the sequence's short part (`Sequence::advance`) once per PWM period, spawned by the current loop |
 //! | LPUART1, SysTick | 3 | embassy's buffered UART, RTIC's timer queue |
-//! | `console` | 2 | UART requests, replies, fault reports, telemetry |
+//! | `console` | 2 | UART requests, replies, fault reports, telemetry; commissioning's long evaluations (no lock held) and its lines |
 //! | `supervisor` | 1 | watchdog, LED, temperature conversion |
+//!
+//! Commissioning (`firmware_stm32::commission`): the current loop never
+//! runs any of it; `commission_poll` holds the drive's lock only for
+//! `Sequence::advance` (copies and commands); the standstill fits and the
+//! gain designs run in the console task on a copy of the sequence, with no
+//! lock held, so the current loop preempts them as it preempts the console.
 //!
 //! On the host this file is a stub: build the image inside
 //! `crates/firmware-stm32`.
@@ -52,7 +59,7 @@ unsafe fn NonMaskableInt() {
 }
 
 #[cfg(target_os = "none")]
-#[rtic::app(device = embassy_stm32, peripherals = false, dispatchers = [FDCAN2_IT0, FDCAN2_IT1])]
+#[rtic::app(device = embassy_stm32, peripherals = false, dispatchers = [FDCAN2_IT0, FDCAN2_IT1, FDCAN3_IT0])]
 mod app {
     use core::sync::atomic::{AtomicBool, AtomicU16, AtomicU32, Ordering};
 
@@ -64,6 +71,7 @@ mod app {
     use embedded_io_async::Write;
     use erl_core::hal::control_period;
     use erl_core::{Drive, FaultKind, Mode};
+    use firmware_stm32::commission::{Commissioning, evaluate_pending};
     use firmware_stm32::console::{Console, DriveAccess, LoopLoad};
     use firmware_stm32::hardware::board::{BUS_CODE, G474Board, NO_SAMPLE, TEMP_CODE, TEMPERATURE};
     use firmware_stm32::hardware::clock::{Clock, SYSCLK_HZ};
@@ -92,6 +100,9 @@ mod app {
     /// The binary stream's decimation (0: off), set by the console's `b`
     /// request and read by the current loop.
     static STREAM_EVERY: AtomicU16 = AtomicU16::new(0);
+    /// A commissioning is active: the current loop spawns
+    /// `commission_poll` every period.
+    static COMMISSIONING: AtomicBool = AtomicBool::new(false);
     /// The current loop's budget (cycles): 90 % of a PWM period, the rest
     /// for the UART interrupt and the tasks.
     const BUDGET: u32 = SYSCLK_HZ / PROFILE.pwm_hz * 9 / 10;
@@ -99,6 +110,8 @@ mod app {
     #[shared]
     struct Shared {
         drive: Drive,
+        /// The running commissioning (`commission_poll` and the console).
+        commissioning: Commissioning,
     }
 
     #[local]
@@ -134,6 +147,22 @@ mod app {
     impl<L: rtic::Mutex<T = Drive>> DriveAccess for Locked<'_, L> {
         fn with<R>(&mut self, f: impl FnOnce(&mut Drive) -> R) -> R {
             self.0.lock(f)
+        }
+    }
+
+    /// The console's view: the drive and the commissioning, each through
+    /// its own lock, each taken only for the closure.
+    struct ConsoleLocks<'a, L, C>(&'a mut L, &'a mut C);
+
+    impl<L: rtic::Mutex<T = Drive>, C: rtic::Mutex<T = Commissioning>> DriveAccess
+        for ConsoleLocks<'_, L, C>
+    {
+        fn with<R>(&mut self, f: impl FnOnce(&mut Drive) -> R) -> R {
+            self.0.lock(f)
+        }
+
+        fn commissioning<R>(&mut self, f: impl FnOnce(&mut Commissioning) -> R) -> Option<R> {
+            Some(self.1.lock(f))
         }
     }
 
@@ -190,6 +219,7 @@ mod app {
         }
         // The drive, validated and built before any interrupt runs.
         let settings = loaded.settings.unwrap_or_else(|| PROFILE.drive_settings());
+        let nameplate = loaded.nameplate;
         let cfg = match settings.try_build() {
             Ok(c) => c,
             // The shipped profile builds (a host test checks it), and the
@@ -216,7 +246,10 @@ mod app {
         console::spawn().ok();
         supervisor::spawn().ok();
         (
-            Shared { drive },
+            Shared {
+                drive,
+                commissioning: Commissioning::new(),
+            },
             Local {
                 board,
                 clock: Clock::new(),
@@ -224,6 +257,9 @@ mod app {
                 console: {
                     let mut c = Console::new(&PROFILE, settings);
                     c.set_power_ready(false);
+                    if let Some(n) = nameplate {
+                        c.set_nameplate(n);
+                    }
                     c
                 },
                 wdg,
@@ -293,6 +329,24 @@ mod app {
         CYCLES_LAST.store(used, Ordering::Relaxed);
         CYCLES_MAX.fetch_max(used, Ordering::Relaxed);
         HEARTBEAT.fetch_add(1, Ordering::Relaxed);
+        // After the deadline check: the poll is not the loop's cost. A poll
+        // still running (it cannot be: it is far shorter than a period)
+        // makes the spawn fail, and the next period polls.
+        if COMMISSIONING.load(Ordering::Relaxed) {
+            let _ = commission_poll::spawn();
+        }
+    }
+
+    /// While commissioning: the sequence's drive part, once per PWM period,
+    /// below the current loop. The drive's lock is held for
+    /// `Sequence::advance` only (copies, a stage's step, commands); the long
+    /// evaluations run in the console task.
+    #[task(priority = 14, shared = [drive, commissioning])]
+    async fn commission_poll(cx: commission_poll::Context) {
+        let running = (cx.shared.commissioning, cx.shared.drive).lock(|c, d| c.poll(d));
+        if !running {
+            COMMISSIONING.store(false, Ordering::Relaxed);
+        }
     }
 
     /// Sends `line` and CRLF whole, once the previous line has left the
@@ -317,7 +371,7 @@ mod app {
     }
 
     /// The UART console.
-    #[task(priority = 2, shared = [drive], local = [uart, console, stream_rx, store, boot_line])]
+    #[task(priority = 2, shared = [drive, commissioning], local = [uart, console, stream_rx, store, boot_line])]
     async fn console(mut cx: console::Context) {
         let uart = cx.local.uart;
         let console = cx.local.console;
@@ -360,7 +414,10 @@ mod app {
                                 });
                                 console.handle_line_with(
                                     &line,
-                                    &mut Locked(&mut cx.shared.drive),
+                                    &mut ConsoleLocks(
+                                        &mut cx.shared.drive,
+                                        &mut cx.shared.commissioning,
+                                    ),
                                     Some(&mut *store),
                                     &mut out,
                                 );
@@ -380,6 +437,20 @@ mod app {
                 }
             }
             if console.poll_fault(&mut Locked(&mut cx.shared.drive), &mut out) {
+                send(uart, &out).await;
+            }
+            // Commissioning: the long evaluation on a copy, no lock held;
+            // its progress and result lines.
+            {
+                let mut both = ConsoleLocks(&mut cx.shared.drive, &mut cx.shared.commissioning);
+                evaluate_pending(&mut both);
+                let active = both.commissioning(|c| c.is_active()).unwrap_or(false);
+                COMMISSIONING.store(active, Ordering::Relaxed);
+            }
+            while console.poll_commission(
+                &mut ConsoleLocks(&mut cx.shared.drive, &mut cx.shared.commissioning),
+                &mut out,
+            ) {
                 send(uart, &out).await;
             }
             let hz = console.telemetry_hz();

@@ -284,15 +284,21 @@ mod tests {
     fn nameplate_fields_round_trip_and_refuse_bad_values() {
         let mut n = NO_NAMEPLATE;
         assert_eq!(NameplateField::unset(&n), Some(NameplateField::Power));
-        for (f, v) in NameplateField::ALL.into_iter().zip([2238.0, 220.0, 8.5, 60.0, 1710.0]) {
+        for (f, v) in NameplateField::ALL
+            .into_iter()
+            .zip([2238.0, 220.0, 8.5, 60.0, 1710.0])
+        {
             assert_eq!(NameplateField::from_name(f.name().as_bytes()), Some(f));
             n = f.set(&n, v).unwrap();
             assert_eq!(f.get(&n), v);
-            assert_eq!(f.set(&n, f32::NAN), Err(if f == NameplateField::Frequency {
-                "in [1, 1000]"
-            } else {
-                "finite and > 0"
-            }));
+            assert_eq!(
+                f.set(&n, f32::NAN),
+                Err(if f == NameplateField::Frequency {
+                    "in [1, 1000]"
+                } else {
+                    "finite and > 0"
+                })
+            );
             assert!(f.set(&n, 0.0).is_err(), "{}", f.name());
         }
         assert_eq!(NameplateField::unset(&n), None);

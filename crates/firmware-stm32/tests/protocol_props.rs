@@ -8,7 +8,7 @@
 use erl_core::{Drive, DriveSettings};
 use firmware_stm32::console::Console;
 use firmware_stm32::fmt;
-use firmware_stm32::params::ParamId;
+use firmware_stm32::params::{NameplateField, ParamId};
 use firmware_stm32::profile::DEFAULT;
 use firmware_stm32::protocol::{self, MAX_LINE, ModeArg, OutLine, Request};
 use firmware_stm32::store::format::board_id;
@@ -32,7 +32,9 @@ fn request() -> impl Strategy<Value = Request> {
         ModeArg::Speed,
         ModeArg::Position,
         ModeArg::Calibrate,
+        ModeArg::Commission,
     ]);
+    let field = prop::sample::select(NameplateField::ALL.to_vec());
     let finite = prop::num::f32::NORMAL | prop::num::f32::ZERO | prop::num::f32::SUBNORMAL;
     prop_oneof![
         Just(Request::Info),
@@ -48,6 +50,8 @@ fn request() -> impl Strategy<Value = Request> {
         finite.prop_map(Request::PositionRef),
         param.clone().prop_map(Request::Get),
         (param, finite).prop_map(|(p, v)| Request::Set(p, v)),
+        field.clone().prop_map(Request::GetNameplate),
+        (field, finite).prop_map(|(f, v)| Request::SetNameplate(f, v)),
         (0u16..=protocol::MAX_TELEMETRY_HZ).prop_map(Request::Telemetry),
     ]
 }

@@ -59,10 +59,10 @@ use crate::drive::{
     Command, CommandError, CommissionDone, CommissionStage, ControlMode, CurrentSensing, Drive,
     DriveConfig, DriveSettings, Mode, SpeedReference,
 };
-use crate::svm::SvmSettings;
 use crate::error::ParamError;
 use crate::fault::Fault;
 use crate::math;
+use crate::svm::SvmSettings;
 
 /// What the sequence needs: the nameplate, the board, the duty to design
 /// for.

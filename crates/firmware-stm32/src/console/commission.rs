@@ -297,3 +297,138 @@ impl Console {
         true
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use erl_core::{Drive, Instant, Measurements, Mode};
+
+    use crate::commission::{Commissioning, WithCommissioning};
+    use crate::console::Console;
+    use crate::profile::STEVAL_IPM15B as BOARD;
+    use crate::protocol::OutLine;
+
+    fn ask(c: &mut Console, d: &mut Drive, k: &mut Commissioning, line: &str) -> OutLine {
+        let mut out = OutLine::new();
+        let mut both = WithCommissioning {
+            drive: d,
+            commissioning: k,
+        };
+        c.handle_line(line.as_bytes(), &mut both, &mut out);
+        out
+    }
+
+    fn plate(c: &mut Console, d: &mut Drive, k: &mut Commissioning) {
+        for line in [
+            "s nameplate.power 3000",
+            "s nameplate.voltage 380",
+            "s nameplate.current 6.9",
+            "s nameplate.frequency 50",
+            "s nameplate.speed 1415",
+        ] {
+            assert_eq!(ask(c, d, k, line).as_str(), "ok", "{line}");
+        }
+    }
+
+    /// One idle period with the bus at `u_dc` (V), for the measured bus.
+    fn bus(d: &mut Drive, u_dc: f32) {
+        let _ = d.step(&Measurements {
+            now: Instant::from_nanos(200_000),
+            i_abc: Some([0.0; 3]),
+            i_sampled_at: Instant::from_nanos(200_000),
+            u_dc: Some(u_dc),
+            encoder_count: Some(0),
+            ..Default::default()
+        });
+    }
+
+    #[test]
+    fn commissioning_is_refused_with_the_reason_and_changes_nothing() {
+        let s = BOARD.drive_settings();
+        let mut d = Drive::new(s.try_build().unwrap());
+        let mut c = Console::new(&BOARD, s);
+        let mut k = Commissioning::new();
+        // Without the commissioning context (a bare drive).
+        let mut out = OutLine::new();
+        c.handle_line(b"m commission", &mut d, &mut out);
+        assert_eq!(out.as_str(), "err commission unavailable");
+        c.set_power_ready(false);
+        assert_eq!(
+            ask(&mut c, &mut d, &mut k, "m commission").as_str(),
+            "err commission bus-not-ready"
+        );
+        c.set_power_ready(true);
+        assert_eq!(
+            ask(&mut c, &mut d, &mut k, "m commission").as_str(),
+            "err commission nameplate.power not set (s nameplate.power <W>)"
+        );
+        plate(&mut c, &mut d, &mut k);
+        assert_eq!(
+            ask(&mut c, &mut d, &mut k, "m commission").as_str(),
+            "err commission bus u_dc=0.0V outside limits.u_dc_min..u_dc_max"
+        );
+        bus(&mut d, 300.0);
+        // A speed that is no synchronous speed's: the plate is refused.
+        assert_eq!(
+            ask(&mut c, &mut d, &mut k, "s nameplate.speed 1600").as_str(),
+            "ok"
+        );
+        let r = ask(&mut c, &mut d, &mut k, "m commission");
+        assert!(
+            r.starts_with("err commission nameplate: nameplate.speed must be"),
+            "{r}"
+        );
+        assert_eq!(
+            ask(&mut c, &mut d, &mut k, "s nameplate.speed 1415").as_str(),
+            "ok"
+        );
+        assert_eq!(ask(&mut c, &mut d, &mut k, "m calibrate").as_str(), "ok");
+        assert_eq!(
+            ask(&mut c, &mut d, &mut k, "m commission").as_str(),
+            "err commission not-idle: stop the drive first (x)"
+        );
+        assert_eq!(ask(&mut c, &mut d, &mut k, "x").as_str(), "ok");
+        assert!(!k.is_active());
+        assert_eq!(d.mode(), Mode::Idle);
+    }
+
+    #[test]
+    fn a_started_commissioning_holds_the_console_until_x() {
+        let s = BOARD.drive_settings();
+        let mut d = Drive::new(s.try_build().unwrap());
+        let mut c = Console::new(&BOARD, s);
+        let mut k = Commissioning::new();
+        plate(&mut c, &mut d, &mut k);
+        bus(&mut d, 300.0);
+        let r = ask(&mut c, &mut d, &mut k, "m commission");
+        // The IPM15B's 12 A software trip over 1.5.
+        assert_eq!(BOARD.i_phase_max, 12.0);
+        assert_eq!(r.as_str(), "ok commission u_dc=300.0V i_max=8.00A");
+        assert!(k.is_active());
+        assert!(k.poll(&mut d), "the periodic part runs");
+        assert_eq!(d.mode(), Mode::Calibrating, "the standstill stage started");
+        let mut out = OutLine::new();
+        let mut both = WithCommissioning {
+            drive: &mut d,
+            commissioning: &mut k,
+        };
+        assert!(c.poll_commission(&mut both, &mut out));
+        assert_eq!(out.as_str(), "commission stage dc-levels");
+        assert!(!c.poll_commission(&mut both, &mut out), "printed once");
+        for line in ["m speed", "r s 10", "s motor.j 1", "save", "f clear"] {
+            assert_eq!(
+                ask(&mut c, &mut d, &mut k, line).as_str(),
+                "err commissioning: x aborts it",
+                "{line}"
+            );
+        }
+        assert_eq!(
+            ask(&mut c, &mut d, &mut k, "g motor.j").as_str(),
+            "ok 1.54e-2"
+        );
+        assert_eq!(ask(&mut c, &mut d, &mut k, "x").as_str(), "ok");
+        assert!(!k.is_active());
+        assert_eq!(d.mode(), Mode::Idle);
+        assert_eq!(*d.config(), BOARD.drive_settings().try_build().unwrap());
+        assert_eq!(ask(&mut c, &mut d, &mut k, "s motor.j 0.02").as_str(), "ok");
+    }
+}

@@ -1,5 +1,7 @@
 //! The console's `save`, `load` and `defaults`: the settings store
-//! ([`crate::store`]) seen from the UART.
+//! ([`crate::store`]) seen from the UART. `save` writes the settings in use
+//! and the nameplate (if any field is set); `load` applies both; `defaults`
+//! changes the settings only.
 //!
 //! All three need the drive idle or faulted (the inverter off): `err
 //! not-idle` otherwise. The store checks the inverter again before every
@@ -38,7 +40,8 @@ impl Console {
             return;
         };
         if req == Request::Save {
-            let _ = match store.save(&self.settings) {
+            let plate = (self.nameplate != crate::params::NO_NAMEPLATE).then_some(&self.nameplate);
+            let _ = match store.save(&self.settings, plate) {
                 Ok(s) => write!(
                     out,
                     "ok saved slot={} seq={} bytes={}",
@@ -52,6 +55,7 @@ impl Console {
         match (l.settings, l.from) {
             (Some(s), Some((slot, seq))) => {
                 if self.apply(s, drive, out) {
+                    self.nameplate = l.nameplate.unwrap_or(crate::params::NO_NAMEPLATE);
                     let _ = write!(out, "ok loaded slot={slot} seq={seq}");
                 }
             }
@@ -138,6 +142,26 @@ mod tests {
         );
         assert_eq!(c.settings().speed.k_omega, -321.0);
         assert_eq!(d.config().speed_smc().map(|s| s.k_omega()), Some(-321.0));
+        assert_eq!(*c.nameplate(), crate::params::NO_NAMEPLATE, "none saved");
+        // The nameplate is saved with the settings and loaded back.
+        for line in ["s nameplate.power 2238", "s nameplate.speed 1710"] {
+            assert_eq!(ask(&mut c, &mut d, &mut st, line).as_str(), "ok");
+        }
+        let r = ask(&mut c, &mut d, &mut st, "save");
+        assert!(r.starts_with("ok saved slot=1 seq=2 bytes="), "{r}");
+        assert_eq!(
+            ask(&mut c, &mut d, &mut st, "s nameplate.power 1000").as_str(),
+            "ok"
+        );
+        assert_eq!(
+            ask(&mut c, &mut d, &mut st, "load").as_str(),
+            "ok loaded slot=1 seq=2"
+        );
+        assert_eq!(
+            ask(&mut c, &mut d, &mut st, "g nameplate.power").as_str(),
+            "ok 2.238e3"
+        );
+        assert_eq!(c.nameplate().speed, 1710.0);
         // Without a store.
         let mut out = OutLine::new();
         c.handle_line(b"save", &mut d, &mut out);

@@ -10,7 +10,7 @@
 //! | 6 | 2 | payload length `n` (bytes) |
 //! | 8 | 4 | sequence number (wraps) |
 //! | 12 | 4 | board id ([`board_id`]: the image's board profile) |
-//! | 16 | `n`, zero-padded to a multiple of 8 | payload: postcard of [`DriveSettings`] |
+//! | 16 | `n`, zero-padded to a multiple of 8 | payload: postcard of ([`DriveSettings`], `Option<`[`Nameplate`]`>`) |
 //! | 16 + pad(n) | 4 | CRC-32 of bytes `0 .. 16 + pad(n)` (header, payload, padding) |
 //! | 20 + pad(n) | 4 | the CRC's complement |
 //!
@@ -21,19 +21,22 @@
 //! erased unit (all ones) is not a commit: the complement of `0xFFFF_FFFF`
 //! is 0.
 //!
-//! [`VERSION`] describes the payload. Any change to `DriveSettings` or to a
-//! type inside it changes postcard's bytes: bump [`VERSION`] with it (the
+//! [`VERSION`] describes the payload. Version 3 added the motor's nameplate
+//! (the input of `m commission`) after the settings. Any change to
+//! `DriveSettings`, `Nameplate` or a type inside them changes postcard's
+//! bytes: bump [`VERSION`] with it (the
 //! test `the_payload_layout_is_pinned` fails until then), so that a record
 //! of the old layout is reported as `version` and never decoded as the new.
 
 use erl_core::DriveSettings;
+use erl_core::design::Nameplate;
 
 use crate::profile::BoardProfile;
 
 /// The magic at offset 0.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"ERLS");
 /// The format version this firmware writes and reads.
-pub const VERSION: u16 = 2;
+pub const VERSION: u16 = 3;
 /// The programming unit (bytes): one double word (RM0440, "Flash program
 /// and erase operations": main memory is programmed 64 bits at a time, with
 /// 8 ECC bits).
@@ -213,30 +216,36 @@ pub fn check(bytes: &[u8]) -> Result<(Header, &[u8]), Rejected> {
     Ok((h, &bytes[HEADER..HEADER + n]))
 }
 
-/// Decodes and validates a checked record's payload for `board`.
-pub fn settings(h: &Header, payload: &[u8], board: u32) -> Result<DriveSettings, Rejected> {
+/// What a record holds.
+pub type Contents = (DriveSettings, Option<Nameplate>);
+
+/// Decodes and validates a checked record's payload for `board`: the
+/// settings (which must build) and the nameplate, if one was saved.
+pub fn settings(h: &Header, payload: &[u8], board: u32) -> Result<Contents, Rejected> {
     if h.board != board {
         return Err(Rejected::Board);
     }
-    let s: DriveSettings = postcard::from_bytes(payload).map_err(|_| Rejected::Decode)?;
+    let (s, n): Contents = postcard::from_bytes(payload).map_err(|_| Rejected::Decode)?;
     s.try_build().map_err(Rejected::Invalid)?;
-    Ok(s)
+    Ok((s, n))
 }
 
 /// The payload is larger than [`MAX_PAYLOAD`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TooLarge;
 
-/// Writes the record of `s` into `out`; its length (a multiple of
-/// [`UNIT`]). Validates nothing: the caller saves only settings that build.
+/// Writes the record of `s` and `nameplate` into `out`; its length (a
+/// multiple of [`UNIT`]). Validates nothing: the caller saves only settings
+/// that build.
 pub fn encode(
     s: &DriveSettings,
+    nameplate: Option<&Nameplate>,
     seq: u32,
     board: u32,
     out: &mut [u8; MAX_RECORD],
 ) -> Result<usize, TooLarge> {
     out.fill(0);
-    let n = postcard::to_slice(s, &mut out[HEADER..HEADER + MAX_PAYLOAD])
+    let n = postcard::to_slice(&(s, nameplate), &mut out[HEADER..HEADER + MAX_PAYLOAD])
         .map_err(|_| TooLarge)?
         .len();
     out[0..4].copy_from_slice(&MAGIC.to_le_bytes());
@@ -296,12 +305,13 @@ mod tests {
     fn a_record_round_trips_and_fits_its_page() {
         let s = STEVAL_IPM15B.drive_settings();
         let mut buf = [0u8; MAX_RECORD];
-        let n = encode(&s, 7, 42, &mut buf).unwrap();
+        let plate = erl_core::design::Nameplate::PAPER;
+        let n = encode(&s, Some(&plate), 7, 42, &mut buf).unwrap();
         assert_eq!(n % UNIT, 0);
         assert!(n <= super::super::PAGE);
         let (h, p) = check(&buf[..n]).unwrap();
         assert_eq!((h.seq, h.board, h.version), (7, 42, VERSION));
-        assert_eq!(settings(&h, p, 42), Ok(s));
+        assert_eq!(settings(&h, p, 42), Ok((s, Some(plate))));
         assert_eq!(settings(&h, p, 43), Err(Rejected::Board));
         // Any single flipped bit is caught (by the CRC, or before it by the
         // magic or the length).
@@ -315,18 +325,19 @@ mod tests {
         }
     }
 
-    /// The payload's bytes for the shipped default settings: a change of
-    /// `DriveSettings`' layout (or of its defaults) changes them. Then bump
+    /// The payload's bytes for the shipped default settings and the paper's
+    /// nameplate: a change of `DriveSettings`' or `Nameplate`'s layout (or
+    /// of the defaults) changes them. Then bump
     /// `VERSION` if the layout changed, and update the length and CRC here.
     #[test]
     fn the_payload_layout_is_pinned() {
         let s = crate::profile::DEFAULT.drive_settings();
         let mut buf = [0u8; MAX_PAYLOAD];
-        let p = postcard::to_slice(&s, &mut buf).unwrap();
+        let p = postcard::to_slice(&(&s, Some(&Nameplate::PAPER)), &mut buf).unwrap();
         assert_eq!(
             (VERSION, p.len(), crc32(p)),
-            (2, 323, 0x88A3_2063),
-            "DriveSettings' serialized form changed: bump store::format::VERSION"
+            (3, 344, 0x27F7_2A59),
+            "the serialized form of DriveSettings or Nameplate changed: bump store::format::VERSION"
         );
     }
 }

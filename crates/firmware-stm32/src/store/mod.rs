@@ -9,7 +9,8 @@
 //!   embassy-stm32's blocking flash driver; [`model::ModelFlash`] is a RAM
 //!   model that can cut the power in the middle of any operation.
 //! - [`format`]: one record (magic, version, sequence, board id, payload
-//!   length, the postcard-encoded [`DriveSettings`], CRC-32), valid only once
+//!   length, the postcard-encoded [`DriveSettings`] and the motor's
+//!   nameplate, CRC-32), valid only once
 //!   its last unit, the commit, is programmed.
 //! - Two slots of one page each ([`SLOTS`]). [`Store::load`] takes the
 //!   newest slot (in wrap-safe sequence order) whose record checks and whose
@@ -52,6 +53,7 @@ pub use report::{boot_report, slots_text};
 mod tests;
 
 use erl_core::DriveSettings;
+use erl_core::design::Nameplate;
 
 use format::{MAX_RECORD, Rejected, UNIT};
 
@@ -142,6 +144,8 @@ impl Slot {
 pub struct Loaded {
     /// The settings of the newest valid slot, or `None`.
     pub settings: Option<DriveSettings>,
+    /// The nameplate saved with them, if any.
+    pub nameplate: Option<Nameplate>,
     /// The slot they came from and its sequence number.
     pub from: Option<(usize, u32)>,
     /// What each slot held.
@@ -237,7 +241,7 @@ impl<F: Flash> Store<F> {
     }
 
     /// Reads and checks slot `i`: its state and, if valid, its settings.
-    fn scan(&mut self, i: usize, buf: &mut [u8; MAX_RECORD]) -> (Slot, Option<DriveSettings>) {
+    fn scan(&mut self, i: usize, buf: &mut [u8; MAX_RECORD]) -> (Slot, Option<format::Contents>) {
         let at = SLOTS[i];
         let mut head = [0u8; format::HEADER];
         if self.flash.read(at, &mut head).is_err() {
@@ -279,13 +283,14 @@ impl<F: Flash> Store<F> {
             (_, Slot::Valid { seq }) => Some((1, seq)),
             _ => None,
         };
-        let settings = match pick {
+        let contents = match pick {
             Some((0, _)) => sa,
             Some(_) => sb,
             None => None,
         };
         Loaded {
-            settings,
+            settings: contents.map(|c| c.0),
+            nameplate: contents.and_then(|c| c.1),
             from: pick,
             slots: [a, b],
         }
@@ -305,6 +310,15 @@ impl<F: Flash> Store<F> {
     /// newest valid record, with the next sequence number, and reads it
     /// back. Checks before every flash operation that the inverter is off.
     pub fn save(&mut self, s: &DriveSettings) -> Result<Saved, SaveError> {
+        self.save_with(s, None)
+    }
+
+    /// [`save`](Self::save) with the motor's nameplate.
+    pub fn save_with(
+        &mut self,
+        s: &DriveSettings,
+        nameplate: Option<&Nameplate>,
+    ) -> Result<Saved, SaveError> {
         self.writable()?;
         if s.try_build().is_err() {
             return Err(SaveError::Invalid);
@@ -329,7 +343,8 @@ impl<F: Flash> Store<F> {
             .reduce(|x, y| if format::newer(y, x) { y } else { x });
         let seq = last.map_or(1, |n| n.wrapping_add(1));
         let mut rec = [0u8; MAX_RECORD];
-        let n = format::encode(s, seq, self.board, &mut rec).map_err(|_| SaveError::TooLarge)?;
+        let n = format::encode(s, nameplate, seq, self.board, &mut rec)
+            .map_err(|_| SaveError::TooLarge)?;
         let at = SLOTS[target];
         self.writable()?;
         self.flash.erase_page(at).map_err(SaveError::Flash)?;
@@ -362,15 +377,23 @@ impl<F: Flash> Store<F> {
 /// The store as the console uses it (object-safe: the console takes
 /// `Option<&mut dyn SettingsStore>`).
 pub trait SettingsStore {
-    /// [`Store::save`].
-    fn save(&mut self, s: &DriveSettings) -> Result<Saved, SaveError>;
+    /// [`Store::save_with`].
+    fn save(
+        &mut self,
+        s: &DriveSettings,
+        nameplate: Option<&Nameplate>,
+    ) -> Result<Saved, SaveError>;
     /// [`Store::load`].
     fn load(&mut self) -> Loaded;
 }
 
 impl<F: Flash> SettingsStore for Store<F> {
-    fn save(&mut self, s: &DriveSettings) -> Result<Saved, SaveError> {
-        Store::save(self, s)
+    fn save(
+        &mut self,
+        s: &DriveSettings,
+        nameplate: Option<&Nameplate>,
+    ) -> Result<Saved, SaveError> {
+        Store::save_with(self, s, nameplate)
     }
     fn load(&mut self) -> Loaded {
         Store::load(self)

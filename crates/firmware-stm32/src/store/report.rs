@@ -72,6 +72,7 @@ mod tests {
         let mut out = OutLine::new();
         let mut l = Loaded {
             settings: None,
+            nameplate: None,
             from: None,
             slots: [
                 Slot::Unusable(Rejected::Empty),

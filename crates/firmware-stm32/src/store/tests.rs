@@ -23,7 +23,7 @@ fn set(i: u32) -> DriveSettings {
 /// Writes a raw record into slot `i` of the model (bypassing `save`).
 fn put(st: &mut Store<ModelFlash>, i: usize, s: &DriveSettings, seq: u32, board: u32) {
     let mut rec = [0u8; MAX_RECORD];
-    let n = format::encode(s, seq, board, &mut rec).unwrap();
+    let n = format::encode(s, None, seq, board, &mut rec).unwrap();
     let page = st.flash().page_mut(i);
     page.fill(0xFF);
     page[..n].copy_from_slice(&rec[..n]);

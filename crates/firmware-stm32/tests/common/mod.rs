@@ -14,6 +14,8 @@ pub const NEAR_MISS_WORDS: &[&str] = &[
     "f",
     "t",
     "clear",
+    "commission",
+    "nameplate.speed",
     "save",
     "load",
     "defaults",

@@ -13,6 +13,13 @@
 //! stream frames ([`firmware_stm32::stream`]) go out after the period they
 //! record.
 //!
+//! The board's settings store is RAM ([`firmware_stm32::store::model`]'s
+//! flash, told whether the inverter is on): `save` and `load` work as on
+//! the board and are forgotten when it stops. Commissioning (`m commission`)
+//! runs as on the board: [`Commissioning::poll`] once per period after the
+//! drive's step, the long evaluations and the progress lines with the
+//! console's other work after it.
+//!
 //! One request exists only here: `v trip` holds the board's hardware break
 //! input active for [`TRIP_PERIODS`] periods (closed-loop's
 //! [`FaultyBoard`] comparator at a level every sample exceeds: the
@@ -36,9 +43,13 @@ use closed_loop::case::{Start, Step};
 use closed_loop::faulty::FaultyBoard;
 use erl_core::hal::{apply, read_measurements};
 use erl_core::{Drive, Instant};
+use firmware_stm32::commission::{Commissioning, WithCommissioning, evaluate_pending};
 use firmware_stm32::console::{Console, LoopLoad};
 use firmware_stm32::profile::{BoardProfile, DEFAULT};
 use firmware_stm32::protocol::{self, MAX_LINE, OutLine};
+use firmware_stm32::store::format::board_id;
+use firmware_stm32::store::model::ModelFlash;
+use firmware_stm32::store::{SettingsStore, Store};
 use firmware_stm32::stream::MAX_FRAME;
 use im_plant::plant::LoadTorque;
 
@@ -89,6 +100,8 @@ pub struct Core {
     trip_left: u32,
     next_telemetry_ms: u64,
     load_meter: LoopLoad,
+    commissioning: Commissioning,
+    store: Store<ModelFlash>,
 }
 
 impl Core {
@@ -101,9 +114,14 @@ impl Core {
         let pwm_hz = (1.0 / case.t_s).round() as u32;
         // The simulated board: the info reply names it, and its limits are
         // the scenario's (the console checks a motor against the profile's
-        // current and bus limits before it runs it); the rest is the
-        // firmware's default profile, which the console does not read.
+        // current and bus limits before it runs it); its current scaling
+        // and dead time are the scenario's too (commissioning reads the
+        // sensor's resolution and the dead time from the profile); the rest
+        // is the firmware's default profile, which the console does not
+        // read.
         let l = &case.drive.limits;
+        let sensor = &case.current_sensors[0];
+        let dead_time_ns = (case.inverter.dead_time * 1e9).round() as u32;
         let profile: &'static BoardProfile = Box::leak(Box::new(BoardProfile {
             name: "virtual board (host-sim, im-plant)",
             id: "virtual",
@@ -113,6 +131,15 @@ impl Core {
             i_rated_peak: l.i_phase_max,
             u_dc_max: l.u_dc_max,
             u_dc_min: l.u_dc_min,
+            shunt: sensor.gain as f32,
+            amp_gain: 1.0,
+            sense_inverted: false,
+            amp_bias: sensor.bias as f32,
+            v_ref: sensor.adc.v_ref as f32,
+            adc_max: ((1u32 << sensor.adc.bits.min(16)) - 1) as u16,
+            dead_time_ns,
+            min_dead_time_ns: dead_time_ns,
+            encoder_lines: case.drive.encoder_counts_per_rev / 4,
             ..DEFAULT
         }));
         let budget = (case.t_s * SYSCLK_HZ * 0.9) as u32;
@@ -136,6 +163,8 @@ impl Core {
                 budget,
                 ..LoopLoad::default()
             },
+            commissioning: Commissioning::new(),
+            store: Store::new(ModelFlash::new(case.seed), board_id(profile), true),
         })
     }
 
@@ -152,6 +181,11 @@ impl Core {
     /// The drive (for tests).
     pub fn drive(&self) -> &Drive {
         &self.drive
+    }
+
+    /// The simulated board (for tests: an open phase, a sensor fault).
+    pub fn board_mut(&mut self) -> &mut FaultyBoard<HostBoard> {
+        &mut self.board
     }
 
     /// The plant's speed (rad/s).
@@ -180,7 +214,15 @@ impl Core {
                         let line = std::mem::take(&mut self.line);
                         if !self.board_request(&line, &mut reply) {
                             self.console.set_load(self.load_meter);
-                            self.console.handle_line(&line, &mut self.drive, &mut reply);
+                            self.console.handle_line_with(
+                                &line,
+                                &mut WithCommissioning {
+                                    drive: &mut self.drive,
+                                    commissioning: &mut self.commissioning,
+                                },
+                                Some(&mut self.store as &mut dyn SettingsStore),
+                                &mut reply,
+                            );
                         }
                         self.line = line;
                     }
@@ -253,10 +295,14 @@ impl Core {
         let m = read_measurements(&mut self.board, now);
         let outcome = self.drive.step(&m);
         apply(&mut self.board, &outcome);
+        // The store's interlock sees the inverter as TIM1's MOE would.
+        self.store.flash().inverter = matches!(outcome, Ok(erl_core::PwmCommand::On(_)));
         // The step's host time, as cycles of the STM32's 170 MHz clock.
         let cycles = (wall.elapsed().as_secs_f64() * SYSCLK_HZ) as u32;
         self.load_meter.last = cycles;
         self.load_meter.max = self.load_meter.max.max(cycles);
+        // The firmware's periodic commissioning task, after the loop.
+        self.commissioning.poll(&mut self.drive);
         let mut frame = [0u8; MAX_FRAME];
         let n = self
             .console
@@ -272,6 +318,14 @@ impl Core {
     fn after_period(&mut self, out: &mut Vec<u8>) {
         let mut line = OutLine::new();
         if self.console.poll_fault(&mut self.drive, &mut line) {
+            send(out, &line);
+        }
+        let mut both = WithCommissioning {
+            drive: &mut self.drive,
+            commissioning: &mut self.commissioning,
+        };
+        evaluate_pending(&mut both);
+        while self.console.poll_commission(&mut both, &mut line) {
             send(out, &line);
         }
         let hz = self.console.telemetry_hz();

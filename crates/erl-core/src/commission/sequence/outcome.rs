@@ -111,4 +111,3 @@ pub enum Progress {
     /// Stopped: the inverter is off.
     Failed(SequenceError),
 }
-
