@@ -222,11 +222,12 @@ impl Console {
         out.clear();
         let parsed = protocol::parse(line);
         let sealed = matches!(parsed, Ok(l) if l.checksummed);
+        // A finished commissioning's settings are adopted before any
+        // request reads them.
+        let commissioning = self.commissioning(drive);
         match parsed {
             Err(e) => Self::err(out, e.name()),
-            Ok(l)
-                if !Self::allowed_while_commissioning(&l.request) && self.commissioning(drive) =>
-            {
+            Ok(l) if commissioning && !Self::allowed_while_commissioning(&l.request) => {
                 Self::err(out, "commissioning: x aborts it");
             }
             Ok(l) => match l.request {
