@@ -67,7 +67,13 @@ impl DesignSection {
         &self,
         plate: Option<&super::nameplate::NameplateSection>,
     ) -> Result<Nameplate, (String, String)> {
-        let own = [self.power, self.voltage, self.current, self.frequency, self.speed];
+        let own = [
+            self.power,
+            self.voltage,
+            self.current,
+            self.frequency,
+            self.speed,
+        ];
         match (own, plate) {
             ([Some(power), Some(voltage), Some(current), Some(frequency), Some(speed)], _) => {
                 Ok(Nameplate { power, voltage, current, frequency, speed })
@@ -139,18 +145,17 @@ pub(super) fn settings(
         load: d.load.unwrap_or(Duty::DEFAULT.load),
         travel: d.travel.unwrap_or(Duty::DEFAULT.travel),
     };
-    let designed =
-        design::design_with(&file.motor, &nameplate, &board, &duty).map_err(|e| {
-            let p = e.param();
-            let key = match p.path.segments().first() {
-                Some(&"nameplate") | Some(&"duty") => {
-                    format!("controller.design.{}", p.path.name())
-                }
-                Some(&"motor") => format!("controller.{}", p.path),
-                _ => format!("controller.design ({})", p.path),
-            };
-            err(source, key, e.to_string())
-        })?;
+    let designed = design::design_with(&file.motor, &nameplate, &board, &duty).map_err(|e| {
+        let p = e.param();
+        let key = match p.path.segments().first() {
+            Some(&"nameplate") | Some(&"duty") => {
+                format!("controller.design.{}", p.path.name())
+            }
+            Some(&"motor") => format!("controller.{}", p.path),
+            _ => format!("controller.design ({})", p.path),
+        };
+        err(source, key, e.to_string())
+    })?;
     let mut out = designed.settings;
     // The file's laws and the keys the design leaves alone.
     out.speed_law = file.speed_law;
