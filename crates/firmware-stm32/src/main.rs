@@ -71,7 +71,9 @@ mod app {
     use embedded_io_async::Write;
     use erl_core::hal::control_period;
     use erl_core::{Drive, FaultKind, Mode};
-    use firmware_stm32::commission::{Commissioning, evaluate_pending};
+    use firmware_stm32::commission::Commissioning;
+    #[cfg(feature = "board-commissioning")]
+    use firmware_stm32::commission::evaluate_pending;
     use firmware_stm32::console::{Console, DriveAccess, LoopLoad};
     use firmware_stm32::hardware::board::{BUS_CODE, G474Board, NO_SAMPLE, TEMP_CODE, TEMPERATURE};
     use firmware_stm32::hardware::clock::{Clock, SYSCLK_HZ};
@@ -152,6 +154,7 @@ mod app {
 
     /// The console's view: the drive and the commissioning, each through
     /// its own lock, each taken only for the closure.
+    #[cfg_attr(not(feature = "board-commissioning"), allow(dead_code))]
     struct ConsoleLocks<'a, L, C>(&'a mut L, &'a mut C);
 
     impl<L: rtic::Mutex<T = Drive>, C: rtic::Mutex<T = Commissioning>> DriveAccess
@@ -162,7 +165,15 @@ mod app {
         }
 
         fn commissioning<R>(&mut self, f: impl FnOnce(&mut Commissioning) -> R) -> Option<R> {
-            Some(self.1.lock(f))
+            // Without the feature the image holds no sequence: the console
+            // answers `err commission unavailable`.
+            #[cfg(feature = "board-commissioning")]
+            return Some(self.1.lock(f));
+            #[cfg(not(feature = "board-commissioning"))]
+            {
+                let _ = f;
+                None
+            }
         }
     }
 
@@ -343,7 +354,13 @@ mod app {
     /// evaluations run in the console task.
     #[task(priority = 14, shared = [drive, commissioning])]
     async fn commission_poll(cx: commission_poll::Context) {
+        #[cfg(feature = "board-commissioning")]
         let running = (cx.shared.commissioning, cx.shared.drive).lock(|c, d| c.poll(d));
+        #[cfg(not(feature = "board-commissioning"))]
+        let running = {
+            let _ = cx;
+            false
+        };
         if !running {
             COMMISSIONING.store(false, Ordering::Relaxed);
         }
@@ -443,6 +460,7 @@ mod app {
             // its progress and result lines.
             {
                 let mut both = ConsoleLocks(&mut cx.shared.drive, &mut cx.shared.commissioning);
+                #[cfg(feature = "board-commissioning")]
                 evaluate_pending(&mut both);
                 let active = both.commissioning(|c| c.is_active()).unwrap_or(false);
                 COMMISSIONING.store(active, Ordering::Relaxed);

@@ -239,7 +239,7 @@ impl Monotone {
         // three times the end secant (shape-preserving).
         let end = |d_near: f64, d_far: f64, h_near: f64, h_far: f64| {
             let q = d_near + h_near * (d_near - d_far) / (h_near + h_far);
-            q.clamp(0.0, 3.0 * d_near)
+            q.max(0.0).min(3.0 * d_near)
         };
         if n >= 3 {
             m[0] = end(d[0], d[1], x[1] - x[0], x[2] - x[1]);
