@@ -38,13 +38,15 @@ pub fn start(client: &mut Client, mode: StartMode) -> Result<String, String> {
     }
 }
 
-/// `save`: writes the parameters to the board's flash (`w`). A firmware
-/// without it answers `err unknown-command`; that is said in plain words.
+/// `save`: writes the settings in use (and the nameplate) to the board's
+/// flash (`save`; refused while the inverter is on). A firmware without a
+/// settings store answers `err unknown-command`; that is said in plain
+/// words.
 pub fn save(client: &mut Client) -> Result<String, String> {
-    match client.request("w") {
+    match client.request("save") {
         Ok(r) => Ok(r),
         Err(ClientError::Refused { reason, .. }) if reason == "unknown-command" => Err(
-            "this firmware cannot save parameters yet (`w` answered `err unknown-command`); \
+            "this firmware cannot save parameters (`save` answered `err unknown-command`); \
              the parameters set stay in effect until the board resets"
                 .into(),
         ),

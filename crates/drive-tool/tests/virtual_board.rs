@@ -233,14 +233,15 @@ fn an_injected_fault_is_reported_and_cleared() {
 }
 
 #[test]
-fn start_commission_and_save_are_refused_in_plain_words() {
+fn commission_without_a_nameplate_is_refused_and_save_writes_the_store() {
     let b = board(1.0);
-    // The firmware commissions now; without a nameplate it says what is
-    // missing, and the tool passes the refusal on.
+    // Without a nameplate the firmware says what is missing, and the tool
+    // passes the refusal on.
     let (ok, _, err) = tool(&b, &["start", "commission", "--detach"]);
     assert!(!ok && err.contains("nameplate.power not set"), "{err}");
-    let (ok, _, err) = tool(&b, &["save"]);
-    assert!(!ok && err.contains("cannot save parameters yet"), "{err}");
+    // The virtual board's store takes a save while the drive is idle.
+    let (ok, out, err) = tool(&b, &["save"]);
+    assert!(ok && out.contains("ok saved slot="), "{out} {err}");
 }
 
 #[test]
