@@ -5,7 +5,7 @@
 //! reversed encoder) with the inverter off and nothing written a run could
 //! use.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use erl_core::Mode;
 use erl_core::commission::Stage;
@@ -272,5 +272,4 @@ fn a_nameplate_whose_pole_pairs_contradict_its_speed_is_refused() {
     s.nameplate.speed = 1000.0;
     let e = erl_core::commission::sequence::Sequence::new(s).unwrap_err();
     assert_eq!(e.stage(), Stage::Nameplate, "{e}");
-    let _ = Path::new("");
 }

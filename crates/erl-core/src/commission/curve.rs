@@ -289,7 +289,6 @@ impl Monotone {
     /// (1/Δx)∫(x_b − x)/(y_b − y(x)) dx by the midpoint rule on 64 pieces
     /// (the integrand is finite at x_b: 1/y'(x_b)).
     fn effective_inductance(&self, a: usize, b: usize) -> f64 {
-        let _ = self.n;
         let (x0, x1, y1) = (self.x[a], self.x[b], self.y[b]);
         const PIECES: usize = 64;
         let dx = (x1 - x0) / PIECES as f64;

@@ -7,7 +7,6 @@ use std::path::Path;
 use erl_core::commission::Stage;
 use erl_core::commission::sequence::Commissioned;
 use erl_core::drive::InverterCompensation;
-use im_plant::steady_state::EquivalentCircuit;
 
 use super::report::Report;
 use super::{Run, Sample};
@@ -52,7 +51,7 @@ fn nameplate_table(run: &Run) -> toml::Table {
     t
 }
 
-fn motor_table(c: &Commissioned) -> Result<toml::Table, String> {
+fn motor_table(c: &Commissioned) -> toml::Table {
     let m = &c.motor;
     let mut t = toml::Table::new();
     for (k, v) in [
@@ -68,13 +67,13 @@ fn motor_table(c: &Commissioned) -> Result<toml::Table, String> {
         t.insert(k.into(), toml::Value::Float(f64::from(v)));
     }
     t.insert("n_p".into(), toml::Value::Integer(i64::from(m.n_p)));
-    Ok(t)
+    t
 }
 
 /// `motor.toml`: the identified `[controller.motor]` and the nameplate.
 fn motor_toml(sc: &Scenario, run: &Run, c: &Commissioned) -> Result<String, String> {
     let mut controller = toml::Table::new();
-    controller.insert("motor".into(), toml::Value::Table(motor_table(c)?));
+    controller.insert("motor".into(), toml::Value::Table(motor_table(c)));
     let mut top = toml::Table::new();
     top.insert("nameplate".into(), toml::Value::Table(nameplate_table(run)));
     top.insert("controller".into(), toml::Value::Table(controller));
@@ -125,7 +124,7 @@ fn drive_toml(sc: &Scenario, run: &Run, c: &Commissioned) -> Result<String, Stri
         toml::Value::Float(f64::from(run.board.i_max)),
     );
     ctl.insert("design".into(), toml::Value::Table(design));
-    ctl.insert("motor".into(), toml::Value::Table(motor_table(c)?));
+    ctl.insert("motor".into(), toml::Value::Table(motor_table(c)));
     if let InverterCompensation::PhaseError { volts, i_0 } = c.design.settings.inverter_compensation
     {
         let mut comp = toml::Table::new();
@@ -303,7 +302,6 @@ fn curve_figure(sc: &Scenario, c: &Commissioned, path: &Path) -> Result<(), Stri
             (i <= i_top).then_some((i, l * l / (l + l_lr) * i))
         })
         .collect();
-    let _ = EquivalentCircuit::new(m);
     render(
         path,
         &format!(

@@ -27,8 +27,8 @@ use erl_core::commission::Stage;
 use erl_core::commission::sequence::{Progress, Sequence, SequenceError, SequenceSettings};
 use erl_core::design::{Board, Duty, Nameplate};
 use erl_core::hal::{apply, read_measurements};
-use erl_core::{Command, ComputationDelay, ControlMode, Drive, Instant, VoltageLimit};
-use im_plant::plant::{DcLink, LoadTorque, Mechanics};
+use erl_core::{Command, ControlMode, Drive, Instant};
+use im_plant::plant::{LoadTorque, Mechanics};
 
 use crate::scenario::Scenario;
 use crate::scenario::schema::Inject;
@@ -105,35 +105,15 @@ impl std::fmt::Display for Refusal {
 /// The board the design and the stages are given, from the scenario.
 pub fn board_of(sc: &Scenario) -> Board {
     let case = &sc.case;
-    let d = &case.drive;
-    let u_dc = match case.plant.dc_link {
-        DcLink::Stiff(u) => u,
-        DcLink::Capacitor { u_source, .. } => u_source,
-    } as f32;
-    let s = &case.current_sensors[0];
-    let i_max = sc
-        .meta
-        .commission
-        .i_max
-        .map_or(d.limits.i_phase_max / 1.5, |i| i as f32);
-    Board {
-        u_dc,
-        i_max,
-        t_s: case.t_s as f32,
-        delay: if case.sampling.delayed() {
-            ComputationDelay::OnePeriod
-        } else {
-            ComputationDelay::None
-        },
-        encoder_counts_per_rev: d.encoder_counts_per_rev,
-        current_noise_rms: (s.noise_rms / s.gain) as f32,
-        voltage_fraction: match d.voltage_limit {
-            VoltageLimit::DPriority { fraction } => fraction,
-            VoltageLimit::Hexagon => 1.0,
-        },
-        dead_time: case.inverter.dead_time as f32,
-        limits: d.limits,
-    }
+    crate::scenario::designed::board(
+        case.plant.dc_link,
+        &case.current_sensors[0],
+        case.drive.encoder_counts_per_rev,
+        case.sampling.delayed(),
+        &case.drive,
+        case.inverter.dead_time,
+        sc.meta.commission.i_max.map(|i| i as f32),
+    )
 }
 
 /// The sequence's settings for the scenario.

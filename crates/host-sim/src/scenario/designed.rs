@@ -97,6 +97,47 @@ impl DesignSection {
     }
 }
 
+/// The board the design is given: the bus of `dc_link` (a capacitor's
+/// source), the period, the voltage circle and the fault limits of
+/// `settings`, the encoder `counts`, the delay, the sensor's noise over its
+/// gain, the inverter's `dead_time` (s), and the continuous current limit
+/// `i_max` (A, peak; default `limits.i_phase_max`/1.5). `commission` builds
+/// its board with the same function, so that its `drive.toml` designs the
+/// same drive.
+#[allow(clippy::too_many_arguments)]
+pub fn board(
+    dc_link: DcLink,
+    sensor: &im_plant::sensors::CurrentSensorParams,
+    counts: u32,
+    delayed: bool,
+    settings: &DriveSettings,
+    dead_time: f64,
+    i_max: Option<f32>,
+) -> Board {
+    let u_dc = match dc_link {
+        DcLink::Stiff(u) => u,
+        DcLink::Capacitor { u_source, .. } => u_source,
+    } as f32;
+    Board {
+        u_dc,
+        i_max: i_max.unwrap_or(settings.limits.i_phase_max / 1.5),
+        t_s: settings.t_s,
+        delay: if delayed {
+            ComputationDelay::OnePeriod
+        } else {
+            ComputationDelay::None
+        },
+        encoder_counts_per_rev: counts,
+        current_noise_rms: (sensor.noise_rms / sensor.gain) as f32,
+        voltage_fraction: match settings.voltage_limit {
+            VoltageLimit::DPriority { fraction } => fraction,
+            VoltageLimit::Hexagon => 1.0,
+        },
+        dead_time: dead_time as f32,
+        limits: settings.limits,
+    }
+}
+
 /// The designed settings for the file, or `None` when its gains are the
 /// file's. The error names the design input by its key.
 pub(super) fn settings(
@@ -114,33 +155,19 @@ pub(super) fn settings(
         .map_err(|(key, reason)| err(source, key, reason))?;
     let t_s = f.sampling.t_s as f32;
     let file = c.settings(t_s);
-    let u_dc = match parts.plant.dc_link {
-        DcLink::Stiff(u) => u,
-        DcLink::Capacitor { u_source, .. } => u_source,
-    } as f32;
     let enc = parts.encoder;
     let counts = c
         .encoder_counts_per_rev
         .unwrap_or(enc.lines * if enc.quadrature { 4 } else { 1 });
-    let s = &parts.current_sensors[0];
-    let board = Board {
-        u_dc,
-        i_max: d.i_max.unwrap_or(file.limits.i_phase_max / 1.5),
-        t_s,
-        delay: if f.sampling.mode.delayed() {
-            ComputationDelay::OnePeriod
-        } else {
-            ComputationDelay::None
-        },
-        encoder_counts_per_rev: counts,
-        current_noise_rms: (s.noise_rms / s.gain) as f32,
-        voltage_fraction: match file.voltage_limit {
-            VoltageLimit::DPriority { fraction } => fraction,
-            VoltageLimit::Hexagon => 1.0,
-        },
-        dead_time: parts.inverter.dead_time as f32,
-        limits: file.limits,
-    };
+    let board = board(
+        parts.plant.dc_link,
+        &parts.current_sensors[0],
+        counts,
+        f.sampling.mode.delayed(),
+        &file,
+        parts.inverter.dead_time,
+        d.i_max,
+    );
     let duty = Duty {
         load: d.load.unwrap_or(Duty::DEFAULT.load),
         travel: d.travel.unwrap_or(Duty::DEFAULT.travel),
