@@ -84,7 +84,7 @@ pub struct MrasSettings {
     /// Smallest |i_sq| at which it runs (A).
     pub i_sq_min: f32,
     /// Largest |dω_s/dt| at which it runs (rad/s², electrical), measured
-    /// as |ω_s − ω̄_s|/τ against the same low-pass.
+    /// as |ω_s − ω̄_s|/τ against the same low-pass (see `filtered_gate`).
     pub omega_s_dot_max: f32,
     /// How long the conditions must hold before it runs (s).
     pub settle: f32,
@@ -94,6 +94,12 @@ pub struct MrasSettings {
     pub r_max: f32,
     /// Largest rate of R̂_r, as a fraction of the nominal R_r per second.
     pub rate_max: f32,
+    /// The transient gate on the lag ω_s − ω̄_s low-passed once more (τ)
+    /// instead of the lag itself: a ramp gives the same ω̇_s·τ, the
+    /// per-sample noise of ω_s (the measured i_sq's ripple in the slip) is
+    /// averaged. Off by default; the designed drive sets it (on a 37 kW
+    /// motor the noise alone kept the gate closed).
+    pub filtered_gate: bool,
 }
 
 impl MrasSettings {
@@ -121,6 +127,7 @@ impl MrasSettings {
         r_min: 0.5,
         r_max: 2.5,
         rate_max: 5.0,
+        filtered_gate: false,
     };
 
     /// These settings for an inverter whose uncompensated voltage error is
@@ -191,6 +198,7 @@ impl MrasSettings {
             omega_s_min,
             i_sq_min,
             d_omega_max: omega_s_dot_max * tau,
+            filtered_gate: self.filtered_gate,
             settle_steps: (settle / t_s) as u32,
             r_lo: r_min * p.r_r,
             r_hi: r_max * p.r_r,
@@ -228,6 +236,7 @@ pub struct Mras {
     omega_s_min: f32,
     i_sq_min: f32,
     d_omega_max: f32,
+    filtered_gate: bool,
     settle_steps: u32,
     r_lo: f32,
     r_hi: f32,
@@ -259,6 +268,9 @@ pub struct MrasState {
     pub q_hat: f32,
     /// Filtered frame speed ω̄_s (rad/s).
     pub omega_s: f32,
+    /// The lag ω_s − ω̄_s through the same low-pass (rad/s): what the
+    /// transient gate compares with `MrasSettings::filtered_gate`.
+    pub d_omega: f32,
     /// Steps in a row with the run conditions met.
     pub valid_steps: u32,
     /// The current sample of the last step (A).
@@ -347,8 +359,13 @@ impl Mras {
         st.q_hat += self.alpha * (q_hat - st.q_hat);
         let d_omega = x.omega_s - st.omega_s;
         st.omega_s += self.alpha * d_omega;
+        st.d_omega += self.alpha * (d_omega - st.d_omega);
         let valid = x.enabled
-            && math::abs(d_omega) <= self.d_omega_max
+            && math::abs(if self.filtered_gate {
+                st.d_omega
+            } else {
+                d_omega
+            }) <= self.d_omega_max
             && math::abs(x.omega_s) >= self.omega_s_min
             && math::abs(i_m.q) >= self.i_sq_min
             && math::abs(st.q_hat) >= self.q_floor;

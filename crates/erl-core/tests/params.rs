@@ -1,6 +1,7 @@
 //! Every parameter is validated when settings are built, and the error names
 //! it by its path.
 
+use erl_core::drive::{ComputationDelay, CurrentDisturbance};
 use erl_core::reaching::{ReachingLawSettings, Shape, Switching};
 use erl_core::{DriveSettings, ReferenceDerivative};
 use proptest::prelude::*;
@@ -88,6 +89,10 @@ fn float_fields() -> Vec<(&'static str, Setter)> {
             s.limits.phase_open_current = v
         }),
         ("magnetized_fraction", |s, v| s.magnetized_fraction = v),
+        ("magnetizing_boost", |s, v| s.magnetizing_boost = v),
+        ("current_disturbance.time_constant", |s, v| {
+            s.current_disturbance = CurrentDisturbance::DAxis { time_constant: v }
+        }),
     ]
 }
 
@@ -177,6 +182,21 @@ fn out_of_range_values_are_rejected_by_name() {
             1.0,
         ),
         ("magnetized_fraction", |s, v| s.magnetized_fraction = v, 1.0),
+        ("magnetizing_boost", |s, v| s.magnetizing_boost = v, 0.9),
+        ("magnetizing_boost", |s, v| s.magnetizing_boost = v, 4.5),
+        (
+            "current_disturbance.time_constant",
+            |s, v| s.current_disturbance = CurrentDisturbance::DAxis { time_constant: v },
+            3.0e-4,
+        ),
+        (
+            "current_disturbance.time_constant",
+            |s, v| {
+                s.delay = ComputationDelay::None;
+                s.current_disturbance = CurrentDisturbance::DAxis { time_constant: v }
+            },
+            5.0e-3,
+        ),
     ];
     for (path, set, v) in cases {
         let mut s = DriveSettings::paper(2e-4);

@@ -200,15 +200,14 @@ fn leeson_one_third_hp_from_its_nameplate() {
     commission_and_run("leeson-1-3hp", 0.688, 361.28);
 }
 
-/// The paper's motor and the 50 hp machine: the identification. (Their
-/// designed drives miss a Must-show bound on the shipped scenarios: the
-/// paper's motor's loaded down-step overshoots 0.9 rad/s with one noise
-/// seed, the 50 hp machine's flux sags 12 % under load; docs/commissioning.md,
-/// "Limits".)
 #[test]
-fn paper_3kw_and_krause_50hp_are_identified() {
-    commission_checked("paper-3kw");
-    commission_checked("krause-50hp");
+fn paper_3kw_from_its_nameplate() {
+    commission_and_run("paper-3kw", 20.246, 148.18);
+}
+
+#[test]
+fn krause_50hp_from_its_nameplate() {
+    commission_and_run("krause-50hp", 208.91, 178.55);
 }
 
 /// A stopped sequence: its stage, the inverter off, no motor.toml or

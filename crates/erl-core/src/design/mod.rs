@@ -450,6 +450,11 @@ pub fn design_with(
     };
     s.encoder_counts_per_rev = board.encoder_counts_per_rev;
     s.limits = board.limits;
+    s.magnetizing_boost = rules::magnetizing_boost(i_max, i_sd);
+    s.limits.magnetizing_timeout = math::max(
+        board.limits.magnetizing_timeout,
+        rules::magnetizing_timeout(params.l_r / params.r_r, s.magnetized_fraction),
+    );
     // The board's dead time fed forward (a board fact: the PWM timer's
     // dead-time setting), t_d/T_s·u_dc a leg, building up over 2 % of the
     // current limit; the devices' drops are not known before commissioning
@@ -460,6 +465,19 @@ pub fn design_with(
             i_0: 0.02 * i_max,
         };
     }
+    s.speed_lead = crate::drive::SpeedLead::Reversal;
+    // The MRAS's reference model reads the commanded voltage: frozen where
+    // the dead time's voltage is not small against the slip's reactive
+    // power (a held position under load), docs/adaptation.md.
+    if let crate::adapt::RotorAdaptation::Mras(mras) = s.rotor_adaptation {
+        s.rotor_adaptation = crate::adapt::RotorAdaptation::Mras(crate::adapt::MrasSettings {
+            filtered_gate: true,
+            ..mras.with_voltage_error(&params, v_dead)
+        });
+    }
+    s.current_disturbance = crate::drive::CurrentDisturbance::DAxis {
+        time_constant: rules::d_disturbance_time_constant(t_s),
+    };
     s.try_build().map_err(DesignError::Settings)?;
     Ok(Design {
         settings: s,

@@ -223,3 +223,40 @@ pub fn k_theta(t_max: f32, t_load: f32, k_t: f32) -> f32 {
 pub fn position_epsilon(b: f32, k_theta: f32, k_omega: f32) -> f32 {
     b * k_theta / math::abs(k_omega)
 }
+
+/// Periods of the d-axis disturbance estimate's time constant (§11).
+pub const D_DISTURBANCE_PERIODS: f32 = 25.0;
+
+/// τ (s) of the d-axis disturbance estimate: [`D_DISTURBANCE_PERIODS`]·T_s.
+/// Slow against the current loop (one or two periods: the estimate must not
+/// take the residual of a step the SMC is still making), fast against what
+/// moves the unmodelled d-voltage — the frame error follows the flux
+/// (τ_r ≥ 50 ms on induction motors of this range) and the load (the speed
+/// loop recovers a load step in ≈ 15 ms) — and it averages the residual's
+/// noise over 25 samples: σ(ΔV̂) = (σL_s/T_s)·√2·σ_i·√(1/(2·25)) = 0.2·σ_i·σL_s/T_s,
+/// a fifth of one sample's noise voltage (§11).
+pub fn d_disturbance_time_constant(t_s: f32) -> f32 {
+    D_DISTURBANCE_PERIODS * t_s
+}
+
+/// The magnetizing timeout (s) for the rotor time constant `tau_r` (s) and
+/// the magnetized fraction `f`: twice the τ_r·ln(1/(1 − f)) the flux model
+/// takes to reach f·ψ_r* at the rated d-current (3.9·τ_r at f = 0.98),
+/// so a motor with a long rotor time constant (τ_r ≈ 0.5 s at 37 kW) is not
+/// refused for a healthy start, and a broken phase or a lost current still
+/// trips within a few rotor time constants (§2).
+pub fn magnetizing_timeout(tau_r: f32, f: f32) -> f32 {
+    2.0 * tau_r * libm::logf(1.0 / (1.0 - f))
+}
+
+/// The largest magnetizing boost (× rated i_sd*).
+pub const MAGNETIZING_BOOST_MAX: f32 = 2.5;
+
+/// The magnetizing boost: [`MAGNETIZING_BOOST_MAX`] within the current
+/// limit `i_max` (A) over the rated d-current `i_sd` (A), at least 1. At
+/// 2.5 the flux model reaches 0.98·ψ_r* in about 0.5·τ_r instead of
+/// 3.9·τ_r: a 37 kW motor (τ_r ≈ 0.5 s) is ready a quarter of a second
+/// after the offsets, so a load already on the shaft is held sooner (§2).
+pub fn magnetizing_boost(i_max: f32, i_sd: f32) -> f32 {
+    math::max(1.0, math::min(MAGNETIZING_BOOST_MAX, i_max / i_sd))
+}

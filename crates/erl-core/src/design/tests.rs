@@ -410,3 +410,56 @@ fn designs_build_for_motors_from_half_a_kilowatt_to_fifty() {
     }
     assert!(powers.len() >= 20);
 }
+
+#[test]
+fn the_designed_drive_s_additions_on_known_numbers() {
+    // 25 periods at 5 kHz.
+    assert!(close(rules::d_disturbance_time_constant(2e-4), 5e-3, 1e-6));
+    // 2·τ_r·ln 50 = 3.912 s for τ_r = 0.5 s at f = 0.98.
+    assert!(close(
+        rules::magnetizing_timeout(0.5, 0.98),
+        3.912_023,
+        1e-5
+    ));
+    // The cap, the current limit, and never below rated.
+    assert_eq!(rules::magnetizing_boost(40.0, 10.0), 2.5);
+    assert!(close(rules::magnetizing_boost(15.0, 10.0), 1.5, 1e-6));
+    assert_eq!(rules::magnetizing_boost(8.0, 10.0), 1.0);
+    // The paper's motor on its board with a 1 µs dead time: τ_r = L_r/R_r
+    // = 0.092 s gives 0.72 s, under the board's 1.5 s, which stays; the
+    // boost is the current limit's (1.68, under the cap).
+    let mut board = Board::PAPER;
+    board.dead_time = 1e-6;
+    let d = design_with(
+        &MotorParams::PAPER,
+        &Nameplate::PAPER,
+        &board,
+        &Duty::DEFAULT,
+    )
+    .unwrap();
+    let s = &d.settings;
+    assert_eq!(
+        s.limits.magnetizing_timeout,
+        Board::PAPER.limits.magnetizing_timeout
+    );
+    let i_sd = s.motor.psi_r_ref / s.motor.l_m;
+    assert!(close(s.magnetizing_boost, d.i_max / i_sd, 1e-5));
+    assert!(s.magnetizing_boost > 1.5 && s.magnetizing_boost < 2.5);
+    assert_eq!(s.speed_lead, crate::drive::SpeedLead::Reversal);
+    assert_eq!(
+        s.current_disturbance,
+        crate::drive::CurrentDisturbance::DAxis {
+            time_constant: 5e-3
+        }
+    );
+    // The MRAS floor for the board's dead time: 10·v_dead·L_r/(L_m ψ_r*).
+    let crate::adapt::RotorAdaptation::Mras(m) = s.rotor_adaptation else {
+        panic!("the design keeps the adaptation on")
+    };
+    let v_dead = rules::dead_time_voltage(board.u_dc, board.dead_time, board.t_s);
+    let p = &s.motor;
+    let floor = 10.0 * v_dead * p.l_r / (p.l_m * p.psi_r_ref);
+    assert!(m.filtered_gate);
+    assert!(floor > 5.0, "{floor}");
+    assert!(close(m.omega_s_min, floor, 1e-5), "{}", m.omega_s_min);
+}

@@ -59,7 +59,14 @@ pub(super) fn outer_loop(
     };
     match st.mode {
         Mode::Magnetizing => {
-            st.i_ref = Dq::new(cfg.motor.i_sd_ref, 0.0);
+            // settings::DriveSettings::magnetizing_boost (exactly the rated
+            // i_sd* without a boost).
+            let i_sd = math::min(
+                cfg.magnetizing_cap,
+                cfg.motor.i_sd_ref
+                    + cfg.magnetizing_gain * (cfg.motor.params.psi_r_ref - st.flux.psi_rd),
+            );
+            st.i_ref = Dq::new(i_sd, 0.0);
             st.fw = WeakeningState::rated(cfg.motor.i_sd_ref);
             st.magnetizing_time += cfg.t_s;
             if st.magnetizing_time > lim.magnetizing_timeout {
@@ -110,7 +117,14 @@ fn torque_current(
     let inv_psi = 1.0 / (cfg.motor.params.l_m * st.fw.i_sd_ref);
     if st.mode == Mode::Speed {
         let x = SpeedInput {
-            omega,
+            omega: match cfg.speed_lead {
+                Some(num) if st.outer_limited || st.v_saturated => {
+                    omega
+                        + reversal_lead(cfg, st, omega, num)
+                            * (st.rec.t_e_est * cfg.motor.inv_j - f1 - cfg.motor.a * omega)
+                }
+                _ => omega,
+            },
             omega_ref: st.speed_ref.omega,
             omega_ref_dot: st.speed_ref.omega_dot,
             f1,
@@ -345,7 +359,10 @@ where
     C: Controller<Input = CurrentInput, Output = CurrentOutput, Realized = CurrentRealized>,
 {
     let x = current_input(cfg, st, f);
-    let out = ctl.output(ctl_st, &x);
+    let mut out = ctl.output(ctl_st, &x);
+    if cfg.d_disturbance.is_some() {
+        out.v_ref.d -= st.v_d_dist;
+    }
     let (v_realized, duties) = limit_and_modulate(cfg, st, s, f, out.v_ref);
     weaken(cfg, st, s, v_realized);
     let realized = CurrentRealized {
@@ -354,6 +371,43 @@ where
     };
     ctl.update(ctl_st, &x, &realized);
     (out, duties)
+}
+
+/// Half the voltage-limited q-current reversal, t_rev/2 = σL_s·i_sq,max/
+/// (U_dc/√3 − |n_pΩ|(L_m/L_r)·L_m i_sd*) (s), at most 2 ms
+/// (settings::SpeedLead); `num` = σL_s·i_sq,max (V·s).
+#[inline(always)]
+fn reversal_lead(cfg: &DriveConfig, st: &DriveState, omega: f32, num: f32) -> f32 {
+    const LEAD_MAX: f32 = 2.0e-3;
+    let emf = math::abs(cfg.motor.n_p * omega)
+        * cfg.motor.lm_over_lr
+        * cfg.motor.params.l_m
+        * st.fw.i_sd_ref;
+    let head = 0.577_350_26 * st.rec.u_dc - emf;
+    if head * LEAD_MAX > num {
+        num / head
+    } else {
+        LEAD_MAX
+    }
+}
+
+/// The d-axis disturbance estimate (settings::CurrentDisturbance): the
+/// measured d-current against the one the predictor gave for this sample,
+/// ΔV̂_d += (σL_s/τ)·(i_sd − i_sd,pred), bounded by a quarter of the bus
+/// (a sensor fault must not run it away; the protection trips first).
+#[inline(always)]
+fn estimate_d_disturbance(st: &mut DriveState, gain: f32, i_d: f32) {
+    if st.i_d_pred_valid {
+        let v = st.v_d_dist + gain * (i_d - st.i_d_pred);
+        let lim = 0.25 * st.rec.u_dc;
+        st.v_d_dist = if v > lim {
+            lim
+        } else if v < -lim {
+            -lim
+        } else {
+            v
+        };
+    }
 }
 
 /// Stage 8: the frame speed, the current predicted over the computation
@@ -366,16 +420,20 @@ fn current_input(cfg: &DriveConfig, st: &mut DriveState, f: &Feedback) -> Curren
     let omega_e = cfg.motor.n_p * f.omega;
     let psi_rd = st.flux.psi_rd;
     let i = match &cfg.predictor {
-        Some(p) => p.predict_with(
-            f.i_dq,
-            st.v_applied,
-            omega_s,
-            omega_e,
-            psi_rd,
-            st.rotor_terms,
-        ),
+        Some(p) => {
+            let mut v = st.v_applied;
+            if let Some(g) = cfg.d_disturbance {
+                estimate_d_disturbance(st, g, f.i_dq.d);
+                v.d += st.v_d_dist;
+            }
+            p.predict_with(f.i_dq, v, omega_s, omega_e, psi_rd, st.rotor_terms)
+        }
         None => f.i_dq,
     };
+    if cfg.d_disturbance.is_some() {
+        st.i_d_pred = i.d;
+        st.i_d_pred_valid = true;
+    }
     if let Some(alpha) = cfg.ref_dot_alpha {
         let raw = Dq::new(
             (st.i_ref.d - st.i_ref_prev.d) * cfg.inv_t_s,

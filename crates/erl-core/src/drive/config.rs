@@ -67,6 +67,11 @@ pub struct DriveConfig {
     pub(super) weakening: Option<FieldWeakener>,
     /// The current prediction over the computation delay, if there is one.
     pub(super) predictor: Option<CurrentPredictor>,
+    /// The d-axis disturbance estimate's gain σL_s/τ (V/A per period of
+    /// residual), when it runs.
+    pub(super) d_disturbance: Option<f32>,
+    /// σL_s·i_sq,max (V·s) of the speed lead, when it runs.
+    pub(super) speed_lead: Option<f32>,
     /// From the sample to the middle of the period the voltage is applied
     /// over (s): 0.5 T_s without delay, 1.5 T_s with one period.
     pub(super) advance: f32,
@@ -87,6 +92,10 @@ pub struct DriveConfig {
     pub(super) calibration_samples: u32,
     pub(super) inv_calibration_samples: f32,
     pub(super) psi_ready: f32,
+    /// The magnetizing d-current's cap (A) and its gain on the flux
+    /// model's shortfall (A/Wb).
+    pub(super) magnetizing_cap: f32,
+    pub(super) magnetizing_gain: f32,
 }
 
 impl DriveConfig {

@@ -64,8 +64,9 @@ pub use commissioning::{CommissionDone, CommissionStage};
 pub use config::{CurrentCtl, DriveConfig, SpeedCtl};
 pub use io::{Measurements, PositionReference, PwmCommand, SpeedReference, Telemetry};
 pub use settings::{
-    ComputationDelay, ControlMode, CurrentLaw, CurrentSensing, DriveSettings, InverterCompensation,
-    LoadCompensation, ReferenceDerivative, SpeedLaw, SpeedSource, VoltageLimit,
+    ComputationDelay, ControlMode, CurrentDisturbance, CurrentLaw, CurrentSensing, DriveSettings,
+    InverterCompensation, LoadCompensation, ReferenceDerivative, SpeedLaw, SpeedLead, SpeedSource,
+    VoltageLimit,
 };
 pub use state::{DriveState, Mode};
 

@@ -176,6 +176,56 @@ pub enum InverterCompensation {
     },
 }
 
+/// An estimate of the voltage the d-axis current model misses, from the
+/// delay predictor's one-period residual (a disturbance observer on the
+/// flux-producing axis; docs/gain-design.md §11).
+///
+/// The current SMC's equivalent control (32) and the predictor share one
+/// model; a voltage it lacks — the back-EMF −(L_m/L_r)·ω·ψ_rq of a frame
+/// error, an inverter error the feed-forward leaves — moves i_sd by h·ΔV
+/// each period (h = T_s/σL_s), and the SMC, proportional inside its layer at
+/// about 1/h, settles with i_sd short of i_sd* by 2·h·ΔV: the flux, which no
+/// outer loop watches, follows it down. The estimate ΔV̂_d is the residual
+/// i_sd,k − i_sd,pred(k) over h, low-passed with `time_constant`; the
+/// predictor adds it to the realized voltage and the controller subtracts it
+/// from its reference, so i_sd = i_sd* in steady state whatever the
+/// unmodelled d-voltage. The q axis has the speed loop's integral surface
+/// (17) and is left alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum CurrentDisturbance {
+    /// No estimate: the paper's law.
+    Off,
+    /// The d-axis estimate; needs `delay = OnePeriod` (the predictor).
+    DAxis {
+        /// Its low-pass time constant (s), at least 2·T_s.
+        time_constant: f32,
+    },
+}
+
+/// The speed the speed SMC acts on while its output is limited.
+///
+/// (25) assumes the q-current follows i_sq* within the delay. Braking at
+/// the torque limit, the reversal of i_sq from −i_sq,max to the load's
+/// current is voltage-limited when the back-EMF takes most of the voltage:
+/// σL_s·di_sq/dt ≈ U_max − E, so it lasts t_rev ≈ 2σL_s·i_sq,max/(U_max − E)
+/// (1.7 ms on a 3 kW motor at 5 kHz with 2,200 rad/s² braking), while the
+/// speed keeps falling; the SMC, which leaves its limit only at S_Ω = 0,
+/// then overshoots by about Ω̇·t_rev/2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum SpeedLead {
+    /// The measured speed: the paper's law.
+    Off,
+    /// While the outer output is limited or the voltage saturated, the
+    /// speed t_rev/2 ahead at the estimated acceleration:
+    /// Ω̂ + (t_rev/2)·(T̂_e/J − f₁ − aΩ̂), t_rev/2 = σL_s·i_sq,max/(U_dc/√3 −
+    /// |n_pΩ̂|(L_m/L_r)·L_m i_sd*), at most 2 ms. Elsewhere Ω̂: in the
+    /// linear region it would be a derivative gain on the current ripple.
+    Reversal,
+}
+
 /// The closed-loop mode the drive runs once magnetized.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -237,10 +287,21 @@ pub struct DriveSettings {
     pub calibration_samples: u32,
     /// Magnetizing ends when ψ̂_rd reaches this fraction of ψ_r* (0, 1).
     pub magnetized_fraction: f32,
+    /// The largest d-current while magnetizing, as a multiple of the rated
+    /// i_sd* (1: none, the paper's start). Above 1 the drive magnetizes
+    /// with i_sd* = min(boost·i_sd,rated, i_sd,rated·(1 + 2(boost − 1)·
+    /// (ψ_r* − ψ̂_rd)/ψ_r*)): the flux model's time constant shortened
+    /// by 1 + 2(boost − 1) near the end, the current back at rated without
+    /// a step when the flux is reached (docs/gain-design.md §2).
+    pub magnetizing_boost: f32,
     /// The inverter's voltage error fed forward.
     pub inverter_compensation: InverterCompensation,
     /// Field weakening above base speed and on a low bus.
     pub field_weakening: FieldWeakeningSettings,
+    /// The d-axis disturbance estimate of the current loop.
+    pub current_disturbance: CurrentDisturbance,
+    /// The speed the speed SMC acts on while limited.
+    pub speed_lead: SpeedLead,
 }
 
 impl DriveSettings {
@@ -277,10 +338,13 @@ impl DriveSettings {
             limits: FaultLimits::PAPER,
             calibration_samples: 1024,
             magnetized_fraction: 0.98,
+            magnetizing_boost: 1.0,
             inverter_compensation: InverterCompensation::Off,
             // Exactly inactive below base speed with voltage reserve (every
             // result of the paper is there), so it is on here too.
             field_weakening: FieldWeakeningSettings::DEFAULT,
+            current_disturbance: CurrentDisturbance::Off,
+            speed_lead: SpeedLead::Off,
         }
     }
 
@@ -417,6 +481,28 @@ impl DriveSettings {
                 Some((volts, 1.0 / i_0))
             }
         };
+        let d_disturbance = match self.current_disturbance {
+            CurrentDisturbance::Off => None,
+            CurrentDisturbance::DAxis { time_constant } => {
+                let tau = require(
+                    "time_constant",
+                    time_constant,
+                    time_constant >= 2.0 * t_s && time_constant <= 1.0,
+                    "in [2·t_s, 1] s",
+                )
+                .within("current_disturbance")?;
+                if self.delay != ComputationDelay::OnePeriod {
+                    return Err(ParamError::new(
+                        "time_constant",
+                        tau,
+                        "only with delay = OnePeriod (the predictor's residual)",
+                    ))
+                    .within("current_disturbance");
+                }
+                // ΔV̂ += (T_s/τ)·(residual/h) = (σL_s/τ)·residual.
+                Some(motor.sigma_l_s / tau)
+            }
+        };
         let speed_i_sq_max = match self.speed_law {
             SpeedLaw::SlidingMode => self.speed.i_sq_max,
             SpeedLaw::Pi(p) => p.i_sq_max,
@@ -446,6 +532,12 @@ impl DriveSettings {
                 "an integer in 1..=2^20",
             ));
         }
+        let boost = require(
+            "magnetizing_boost",
+            self.magnetizing_boost,
+            (1.0..=4.0).contains(&self.magnetizing_boost),
+            "in [1, 4]",
+        )?;
         let magnetized_fraction = require(
             "magnetized_fraction",
             self.magnetized_fraction,
@@ -504,6 +596,13 @@ impl DriveSettings {
             v_limit_per_u_dc,
             inverter_comp,
             weakening,
+            d_disturbance,
+            speed_lead: match (self.speed_lead, self.speed_law) {
+                (SpeedLead::Reversal, SpeedLaw::SlidingMode) => {
+                    Some(motor.sigma_l_s * self.speed.i_sq_max)
+                }
+                _ => None,
+            },
             predictor: match self.delay {
                 ComputationDelay::None => None,
                 ComputationDelay::OnePeriod => Some(CurrentPredictor::new(&motor, t_s)),
@@ -526,6 +625,8 @@ impl DriveSettings {
             calibration_samples: self.calibration_samples,
             inv_calibration_samples: 1.0 / self.calibration_samples as f32,
             psi_ready: magnetized_fraction * motor.params.psi_r_ref,
+            magnetizing_cap: boost * motor.i_sd_ref,
+            magnetizing_gain: 2.0 * (boost - 1.0) * motor.i_sd_ref * (1.0 / motor.params.psi_r_ref),
         })
     }
 }

@@ -106,6 +106,12 @@ pub struct DriveState {
     pub(super) i_ref_prev: Dq,
     pub(super) i_ref_dot: Dq,
     pub(super) outer_limited: bool,
+    /// The d-axis disturbance estimate ΔV̂_d (V).
+    pub(super) v_d_dist: f32,
+    /// The d-current the predictor gave for this sample (A), and whether
+    /// it is from the last period.
+    pub(super) i_d_pred: f32,
+    pub(super) i_d_pred_valid: bool,
     /// The realized stator voltage of the last period, in the frame (V).
     pub(super) v_applied: Dq,
     /// The last period's voltage was limited (circle or modulator).
@@ -162,6 +168,9 @@ impl DriveState {
             i_ref_prev: Dq::default(),
             i_ref_dot: Dq::default(),
             outer_limited: false,
+            v_d_dist: 0.0,
+            i_d_pred: 0.0,
+            i_d_pred_valid: false,
             v_applied: Dq::default(),
             v_saturated: false,
             magnetizing_time: 0.0,
@@ -282,6 +291,8 @@ impl DriveState {
     /// integrators of the speed and current loops restart from zero, and the
     /// control part of the record is cleared.
     pub(super) fn reset_for_inverter_off(&mut self) {
+        self.v_d_dist = 0.0;
+        self.i_d_pred_valid = false;
         self.v_applied = Dq::default();
         self.v_saturated = false;
         self.speed_smc = SpeedSmcState::default();

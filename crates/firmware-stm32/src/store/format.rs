@@ -22,7 +22,9 @@
 //! is 0.
 //!
 //! [`VERSION`] describes the payload. Version 3 added the motor's nameplate
-//! (the input of `m commission`) after the settings. Any change to
+//! (the input of `m commission`) after the settings; version 4 the designed
+//! drive's d-axis disturbance estimate, speed lead and magnetizing boost in
+//! the settings. Any change to
 //! `DriveSettings`, `Nameplate` or a type inside them changes postcard's
 //! bytes: bump [`VERSION`] with it (the
 //! test `the_payload_layout_is_pinned` fails until then), so that a record
@@ -36,7 +38,7 @@ use crate::profile::BoardProfile;
 /// The magic at offset 0.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"ERLS");
 /// The format version this firmware writes and reads.
-pub const VERSION: u16 = 3;
+pub const VERSION: u16 = 4;
 /// The programming unit (bytes): one double word (RM0440, "Flash program
 /// and erase operations": main memory is programmed 64 bits at a time, with
 /// 8 ECC bits).
@@ -336,7 +338,7 @@ mod tests {
         let p = postcard::to_slice(&(&s, Some(&Nameplate::PAPER)), &mut buf).unwrap();
         assert_eq!(
             (VERSION, p.len(), crc32(p)),
-            (3, 344, 0x27F7_2A59),
+            (4, 351, 0xCA32_541B),
             "the serialized form of DriveSettings or Nameplate changed: bump store::format::VERSION"
         );
     }

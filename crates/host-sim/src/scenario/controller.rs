@@ -17,6 +17,7 @@
 
 use erl_core::adapt::{MrasSettings, RotorAdaptation};
 use erl_core::current::CurrentSmcSettings;
+use erl_core::drive::{CurrentDisturbance, SpeedLead};
 use erl_core::irfoc::FluxModelSettings;
 use erl_core::observer::ObserverSettings;
 use erl_core::pi::{CurrentPiSettings, SpeedPiSettings};
@@ -83,10 +84,28 @@ pub struct ControllerSection {
     pub calibration_samples: u32,
     /// End of magnetizing, fraction of ψ_r*.
     pub magnetized_fraction: f32,
+    /// The magnetizing d-current's boost (× rated i_sd*); absent: none,
+    /// or the designed one with `gains = "designed"`.
+    pub magnetizing_boost: Option<f32>,
+    /// The speed lead while limited, `"off"` or `"reversal"`; absent: off,
+    /// or the designed one with `gains = "designed"`.
+    pub speed_lead: Option<SpeedLead>,
     /// The inverter's error fed forward, `{ volts, i_0 }`; absent: off.
     pub inverter_compensation: Option<InverterCompensationSection>,
     /// Field weakening (on by default; no scenario needs the key).
     pub field_weakening: FieldWeakeningSection,
+    /// The d-axis disturbance estimate, `{ time_constant }`; absent: off
+    /// (the designed gains set it).
+    pub current_disturbance: Option<CurrentDisturbanceSection>,
+}
+
+/// `[controller.current_disturbance]`: the d-axis disturbance estimate's
+/// time constant (s).
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurrentDisturbanceSection {
+    /// Its low-pass time constant (s).
+    pub time_constant: f32,
 }
 
 /// `[controller.inverter_compensation]`: the per-leg error (V) and its
@@ -130,8 +149,11 @@ impl Default for ControllerSection {
             limits: d.limits,
             calibration_samples: d.calibration_samples,
             magnetized_fraction: d.magnetized_fraction,
+            magnetizing_boost: None,
+            speed_lead: None,
             inverter_compensation: None,
             field_weakening: FieldWeakeningSection::default(),
+            current_disturbance: None,
         }
     }
 }
@@ -168,6 +190,12 @@ impl ControllerSection {
         d.limits = self.limits;
         d.calibration_samples = self.calibration_samples;
         d.magnetized_fraction = self.magnetized_fraction;
+        if let Some(l) = self.speed_lead {
+            d.speed_lead = l;
+        }
+        if let Some(b) = self.magnetizing_boost {
+            d.magnetizing_boost = b;
+        }
         d.inverter_compensation = match self.inverter_compensation {
             None => InverterCompensation::Off,
             Some(c) => InverterCompensation::PhaseError {
@@ -176,6 +204,12 @@ impl ControllerSection {
             },
         };
         d.field_weakening = self.field_weakening.settings();
+        d.current_disturbance = match self.current_disturbance {
+            None => CurrentDisturbance::Off,
+            Some(c) => CurrentDisturbance::DAxis {
+                time_constant: c.time_constant,
+            },
+        };
         d
     }
 
@@ -590,7 +624,7 @@ impl Default for FieldWeakeningSection {
 }
 
 /// `rotor_adaptation = { kind = "mras" | "off", k_i, k_p, tau, omega_s_min,
-/// i_sq_min, omega_s_dot_max, settle, r_min, r_max, rate_max }`: erl-core's
+/// i_sq_min, omega_s_dot_max, settle, r_min, r_max, rate_max, filtered_gate }`: erl-core's
 /// [`MrasSettings`] with the kind beside them (kept when off).
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -617,6 +651,8 @@ pub struct RotorAdaptationSection {
     pub r_max: f32,
     /// Largest rate, nominal R_r per second.
     pub rate_max: f32,
+    /// The transient gate on the filtered lag.
+    pub filtered_gate: bool,
 }
 
 /// Rotor adaptation.
@@ -644,6 +680,7 @@ impl Default for RotorAdaptationSection {
             r_min: m.r_min,
             r_max: m.r_max,
             rate_max: m.rate_max,
+            filtered_gate: m.filtered_gate,
         }
     }
 }
@@ -677,6 +714,7 @@ impl RotorAdaptationSection {
                 r_min: self.r_min,
                 r_max: self.r_max,
                 rate_max: self.rate_max,
+                filtered_gate: self.filtered_gate,
             }),
             RotorAdaptationKind::Off => RotorAdaptation::Off,
         }

@@ -13,6 +13,7 @@
 //! file's (`speed_law`, `current_law`); so do the keys the design does not
 //! set (load compensation, flux model, modulator, calibration).
 
+use erl_core::adapt::{MrasSettings, RotorAdaptation};
 use erl_core::design::{self, Board, Duty, Nameplate};
 use erl_core::{ComputationDelay, DriveSettings, VoltageLimit};
 use im_plant::plant::DcLink;
@@ -194,8 +195,27 @@ pub(super) fn settings(
     out.reference_derivative = file.reference_derivative;
     out.calibration_samples = file.calibration_samples;
     out.magnetized_fraction = file.magnetized_fraction;
-    out.rotor_adaptation = file.rotor_adaptation;
+    // The file's adaptation, with the design's frequency floor for the
+    // board's dead time (erl_core::design).
+    out.rotor_adaptation = match (file.rotor_adaptation, designed.settings.rotor_adaptation) {
+        (RotorAdaptation::Mras(f), RotorAdaptation::Mras(d)) => {
+            RotorAdaptation::Mras(MrasSettings {
+                omega_s_min: f.omega_s_min.max(d.omega_s_min),
+                ..f
+            })
+        }
+        (f, _) => f,
+    };
     out.field_weakening = file.field_weakening;
+    if c.speed_lead.is_some() {
+        out.speed_lead = file.speed_lead;
+    }
+    if c.magnetizing_boost.is_some() {
+        out.magnetizing_boost = file.magnetizing_boost;
+    }
+    if c.current_disturbance.is_some() {
+        out.current_disturbance = file.current_disturbance;
+    }
     if c.inverter_compensation.is_some() {
         // The file's own measurement wins over the board's dead time.
         out.inverter_compensation = file.inverter_compensation;
