@@ -25,6 +25,13 @@ use super::standstill::LEVELS_MAX;
 /// error over the level's seconds outweighs): it is left out.
 pub const MIN_CHORD_FLUX: f64 = 0.2;
 
+/// A chord's T-model R_r scales with 1 + L_lr/L_inc, L_inc the
+/// incremental inductance at its upper point, and L_lr (the leakage
+/// split) is poorly observable from the stator: where that term exceeds
+/// this, a 30 % error of the split would move the chord's R_r by more
+/// than 3 %, and the chord is used only if no firmer one is valid.
+pub const MAX_SPLIT_SENSITIVITY: f64 = 0.1;
+
 /// Knots of the curve: the origin and one point per level.
 const KNOTS: usize = LEVELS_MAX + 1;
 
@@ -78,7 +85,14 @@ pub(super) fn leakages(l_sigma: f64, l_mm: f64, l_sigma_top: f64, l_mm_top: f64)
         return equal();
     }
     let target = l_sigma - l_sigma_top;
-    let diff = |l: f64| par(l_mm, l) - par(l_mm_top, l);
+    // At the top bias the T model's incremental inductance is the curve's
+    // plus the part c = L_m‖L_lr of the first bias that the curve's points
+    // lost (ψ_m = ψ_M + c·i), not the linear model's conversion of it.
+    let par_top = |l: f64| {
+        let l_m = l_mm_top + par(l_mm, l);
+        l_m * l / (l_m + l)
+    };
+    let diff = |l: f64| par(l_mm, l) - par_top(l);
     // L_ls = L_σ − L_m‖L_lr ≥ 0 bounds L_lr.
     let (mut lo, mut hi) = (0.0, l_sigma);
     for _ in 0..60 {
@@ -139,48 +153,79 @@ impl Curve {
     }
 
     /// R_R from the chords 1..n (the first, from zero current, sits in the
-    /// inverter's transition): each chord's dynamic R_R = L_eff/τ.
+    /// inverter's transition).
     ///
-    /// A chord's transient is the small-signal behaviour of the T model
-    /// there: its R_R is k_inc²·R_r with k_inc = L_m/L_r of the chord's
-    /// *incremental* inductance, which saturation lowers, while the slip
-    /// needs the secant k at rated flux. Each chord is therefore referred
-    /// back to the T model's R_r = R_R,chord/k_inc² with the rotor leakage
-    /// `l_lr` from [`leakages`] (the equal split of IEEE 112's design A/B
-    /// machines: the split is not observable from the stator, and the
-    /// referral is a second-order correction, 1 − 2·L_lr/L_m); the estimate
-    /// is the median of the chords with a positive lag and at least
-    /// [`MIN_CHORD_FLUX`] of the largest flux change. `None` when the curve
-    /// is not increasing or no chord is valid.
-    pub fn rotor_resistance(&mut self, l_lr: f64) -> Option<()> {
+    /// The inverse-Γ R_R of a chord is L_eff/τ (the raw `chord_r_r`,
+    /// `r_r`). Where the machine saturates that first-order lag is not the
+    /// machine's: the rotor of the T model, with its current held, obeys
+    /// dψ_m/dt = R_r·k(ψ_m)·(i₁ − i_m(ψ_m)), with k = L_inc/(L_inc + L_lr)
+    /// of the *local* incremental inductance, which falls along a
+    /// saturating chord. So each chord is read against that model: on the
+    /// T model's magnetizing curve ψ_m = ψ_M + c·i (`c` = L_σ − L_ls, the
+    /// part of L_σ the curve's points lost), its mean lag is τ = G/R_r,
+    ///
+    /// G = (1/Δψ_M)∫_{ψ₀⁺}^{ψ₁} (ψ₁ − ψ)·(1 + L_lr·i_m′(ψ))/(i₁ − i_m(ψ)) dψ
+    ///
+    /// from ψ₀⁺ (the flux just after the current's step, which leaves
+    /// ψ_r = L_lr·i_r + ψ_m unchanged) to ψ₁, and the chord's T-model R_r
+    /// is G/τ. i_m(ψ) between the points is ψ·g(ψ) with the secant
+    /// g = i/ψ a cubic Hermite interpolant ([`SecantCurve`]): g is even in
+    /// ψ, nearly flat below the knee and smooth through it, where i itself
+    /// bends too sharply for a cubic between six points (the monotone
+    /// cubic of i(ψ) over-reads the knee's chord by 7–8 % on an S = 7
+    /// curve, against under 1 % for the secant). With the rotor leakage
+    /// `l_lr` from [`leakages`] (the equal split where it cannot be seen)
+    /// the estimate `r_rotor` is the median of the chords with a positive
+    /// lag and at least [`MIN_CHORD_FLUX`] of the largest flux change.
+    /// `None` when the curve is not increasing or no chord is valid.
+    pub fn rotor_resistance(&mut self, c: f64, l_lr: f64) -> Option<()> {
         let n = self.n;
         let mut x = [0.0; KNOTS];
         let mut y = [0.0; KNOTS];
         x[1..=n].copy_from_slice(&self.psi[..n]);
         y[1..=n].copy_from_slice(&self.i[..n]);
         let h = Monotone::new(&x, &y, n + 1)?;
+        let c = c.max(0.0);
+        let l_lr = l_lr.max(0.0);
+        let mut psi_m = [0.0; LEVELS_MAX];
+        for ((p, psi), i) in psi_m.iter_mut().zip(&self.psi).zip(&self.i).take(n) {
+            *p = psi + c * i;
+        }
+        let sec = SecantCurve::new(&psi_m, &self.i, n)?;
         let d_psi = |k: usize| self.psi[k] - self.psi[k - 1];
         let largest = (1..n).map(d_psi).fold(0.0, f64::max);
         // The median of the valid chords: robust to one chord whose short
         // lag noise has made its R_R several times the others'.
         let (mut raw, mut referred, mut m) = ([0.0; LEVELS_MAX], [0.0; LEVELS_MAX], 0);
+        // The chords whose lag hardly depends on the leakage split: there
+        // the T model's R_r is as good as the curve.
+        let (mut firm, mut f) = ([0.0; LEVELS_MAX], 0);
         for k in 1..n {
             let l_eff = h.effective_inductance(k, k + 1);
             let tau = self.tau[k];
-            let valid = tau > 0.0 && d_psi(k) >= MIN_CHORD_FLUX * largest;
+            let g = sec.lag_integral(k, l_lr) / d_psi(k);
+            let valid = tau > 0.0 && d_psi(k) >= MIN_CHORD_FLUX * largest && g > 0.0;
             self.chord_r_r[k] = if valid { l_eff / tau } else { 0.0 };
             if valid {
-                let k_inc = rotor_ratio(d_psi(k) / (self.i[k] - self.i[k - 1]), l_lr);
                 raw[m] = l_eff / tau;
-                referred[m] = l_eff / tau / (k_inc * k_inc);
+                referred[m] = g / tau;
                 m += 1;
+                let (_, di) = sec.at(k, sec.x[k + 1]);
+                if l_lr * di <= MAX_SPLIT_SENSITIVITY {
+                    firm[f] = g / tau;
+                    f += 1;
+                }
             }
         }
         if m == 0 {
             return None;
         }
         self.r_r = median(&mut raw[..m]);
-        self.r_rotor = median(&mut referred[..m]);
+        self.r_rotor = if f > 0 {
+            median(&mut firm[..f])
+        } else {
+            median(&mut referred[..m])
+        };
         if !(self.r_r > 0.0 && self.r_rotor > 0.0) {
             return None;
         }
@@ -191,6 +236,115 @@ impl Curve {
             .map(|c| ((c - r) / r).abs())
             .fold(0.0, f64::max);
         Some(())
+    }
+}
+
+/// The T model's magnetizing curve i_m(ψ_m) = ψ·g(ψ) through the origin
+/// and the points, with the secant g = i/ψ a cubic Hermite interpolant:
+/// zero slope at ψ = 0 (the curve is odd, g even), g(0) from the even
+/// parabola a + b·ψ² through the first two points, three-point (Bessel)
+/// tangents inside, limited to three times the smaller neighbouring
+/// secant and zero at a local extremum (no overshoot).
+struct SecantCurve {
+    x: [f64; KNOTS],
+    g: [f64; KNOTS],
+    m: [f64; KNOTS],
+    /// The points' currents (A), knot k + 1 for level k.
+    i: [f64; LEVELS_MAX],
+}
+
+impl SecantCurve {
+    /// `None` unless ψ increases strictly and every g is positive.
+    fn new(psi: &[f64; LEVELS_MAX], i: &[f64; LEVELS_MAX], n: usize) -> Option<Self> {
+        if n < 3 {
+            return None;
+        }
+        let mut x = [0.0; KNOTS];
+        let mut g = [0.0; KNOTS];
+        for k in 0..n {
+            if !(psi[k] > x[k] && i[k] > 0.0) {
+                return None;
+            }
+            x[k + 1] = psi[k];
+            g[k + 1] = i[k] / psi[k];
+        }
+        let b = (g[2] - g[1]) / (x[2] * x[2] - x[1] * x[1]);
+        let g0 = g[1] - b * x[1] * x[1];
+        g[0] = if g0 > 0.0 { g0 } else { g[1] };
+        let mut d = [0.0; KNOTS];
+        for k in 0..n {
+            d[k] = (g[k + 1] - g[k]) / (x[k + 1] - x[k]);
+        }
+        let mut m = [0.0; KNOTS];
+        for k in 1..n {
+            let (h0, h1) = (x[k] - x[k - 1], x[k + 1] - x[k]);
+            let (d0, d1) = (d[k - 1], d[k]);
+            m[k] = if d0 * d1 > 0.0 {
+                let q = (h1 * d0 + h0 * d1) / (h0 + h1);
+                q.signum() * q.abs().min(3.0 * d0.abs().min(d1.abs()))
+            } else {
+                0.0
+            };
+        }
+        let (hn, hf) = (x[n] - x[n - 1], x[n - 1] - x[n - 2]);
+        let q = d[n - 1] + hn * (d[n - 1] - d[n - 2]) / (hn + hf);
+        m[n] = if q * d[n - 1] > 0.0 {
+            q.signum() * q.abs().min(3.0 * d[n - 1].abs())
+        } else {
+            0.0
+        };
+        let mut cur = [0.0; LEVELS_MAX];
+        cur[..n].copy_from_slice(&i[..n]);
+        Some(Self { x, g, m, i: cur })
+    }
+
+    /// (i_m, di_m/dψ) at `psi` on segment `k` (knot k to k + 1).
+    fn at(&self, k: usize, psi: f64) -> (f64, f64) {
+        let h = self.x[k + 1] - self.x[k];
+        let t = (psi - self.x[k]) / h;
+        let (t2, t3) = (t * t, t * t * t);
+        let (g0, g1, m0, m1) = (self.g[k], self.g[k + 1], self.m[k], self.m[k + 1]);
+        let g = (2.0 * t3 - 3.0 * t2 + 1.0) * g0
+            + (t3 - 2.0 * t2 + t) * h * m0
+            + (-2.0 * t3 + 3.0 * t2) * g1
+            + (t3 - t2) * h * m1;
+        let dg = ((6.0 * t2 - 6.0 * t) * g0
+            + (3.0 * t2 - 4.0 * t + 1.0) * h * m0
+            + (-6.0 * t2 + 6.0 * t) * g1
+            + (3.0 * t2 - 2.0 * t) * h * m1)
+            / h;
+        (psi * g, g + psi * dg)
+    }
+
+    /// ∫_{ψ₀⁺}^{ψ₁}(ψ₁ − ψ)(1 + L_lr·i_m′)/(i₁ − i_m) dψ on the chord ending
+    /// at level `k` (Wb·s/… : H·Wb), the midpoint rule on 128 pieces; 0 if
+    /// the interpolant does not rise on it.
+    fn lag_integral(&self, k: usize, l_lr: f64) -> f64 {
+        // Level k − 1 is knot k, level k is knot k + 1.
+        let (x0, x1, i1) = (self.x[k], self.x[k + 1], self.i[k]);
+        // ψ₀⁺: L_lr·(i_m(ψ) − i₁) + ψ = ψ₀, by bisection.
+        let (mut lo, mut hi) = (x0, x1);
+        for _ in 0..60 {
+            let p = 0.5 * (lo + hi);
+            if l_lr * (self.at(k, p).0 - i1) + p < x0 {
+                lo = p
+            } else {
+                hi = p
+            }
+        }
+        let p0 = 0.5 * (lo + hi);
+        const PIECES: usize = 128;
+        let dx = (x1 - p0) / PIECES as f64;
+        let mut sum = 0.0;
+        for j in 0..PIECES {
+            let p = p0 + (j as f64 + 0.5) * dx;
+            let (i, di) = self.at(k, p);
+            if !(i1 - i > 0.0 && di > 0.0) {
+                return 0.0;
+            }
+            sum += (x1 - p) * (1.0 + l_lr * di) / (i1 - i);
+        }
+        sum * dx
     }
 }
 

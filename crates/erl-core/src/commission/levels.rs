@@ -83,6 +83,35 @@ impl Windows {
     }
 }
 
+/// The final mean of a level, taken over windows that begin once the level
+/// has been found steady: the stopping rule looks at the window means, so a
+/// mean it has stopped on is biased in the direction that makes the level
+/// look settled (a high final voltage lowers the voltage's first moment and
+/// ends the level early), and that bias would enter every chord's lag
+/// through the level's residual, amplified by the level's length.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(super) struct FinalMean {
+    /// Windows to average (a quarter of those the level took to settle).
+    pub len: u32,
+    pub v: f64,
+    pub i: f64,
+    pub n: u32,
+}
+
+impl FinalMean {
+    /// Adds a window's means; `Some((v, i))` once `len` windows are in.
+    pub fn add(&mut self, v: f64, i: f64) -> Option<(f64, f64)> {
+        self.v += v;
+        self.i += i;
+        self.n += 1;
+        if self.n < self.len {
+            return None;
+        }
+        let n = f64::from(self.n);
+        Some((self.v / n, self.i / n))
+    }
+}
+
 /// The settling tolerance of a window mean of `v` volts: 5 mV, or 0.02 %
 /// of a large voltage.
 pub(super) fn settle_tolerance(v: f64) -> f64 {

@@ -42,7 +42,7 @@
 
 use super::curve::Curve;
 use super::fit::{LineFit, LockIn, divide};
-use super::levels::{Level, LevelSums, Windows, settle_tolerance};
+use super::levels::{FinalMean, Level, LevelSums, Windows, settle_tolerance};
 use super::{IdError, Reason, Stage};
 use crate::error::{ParamError, positive, require};
 use crate::math;
@@ -177,6 +177,8 @@ pub struct Standstill {
     i_last: f32,
     sums: LevelSums,
     win: Windows,
+    /// The steady level's final mean, while it is taken.
+    fin: Option<FinalMean>,
     levels: [Level; LEVELS_MAX],
     hf_v: f32,
     hf_bias: f32,
@@ -257,6 +259,7 @@ impl Standstill {
             i_last: 0.0,
             sums: LevelSums::default(),
             win: Windows::default(),
+            fin: None,
             levels: [Level::default(); LEVELS_MAX],
             hf_v: 0.0,
             hf_bias: 0.0,
@@ -350,13 +353,28 @@ impl Standstill {
             return Err(IdError::new(Stage::DcLevels, Reason::PhaseUnbalanced, gap));
         }
         let Some(prev) = prev else { return Ok(()) };
-        let tau = self.sums.voltage_moment(mv).unwrap_or(0.0).max(0.0);
-        let steady = self.win.count >= 4
-            && (mv - prev).abs() < settle_tolerance(mv)
-            && self.sums.n >= 8.0 * tau;
-        if !steady {
-            return Ok(());
-        }
+        let (mv, mi) = match &mut self.fin {
+            Some(f) => match f.add(mv, mi) {
+                Some(m) => m,
+                None => return Ok(()),
+            },
+            None => {
+                let tau = self.sums.voltage_moment(mv).unwrap_or(0.0).max(0.0);
+                let steady = self.win.count >= 4
+                    && (mv - prev).abs() < settle_tolerance(mv)
+                    && self.sums.n >= 8.0 * tau;
+                if steady {
+                    // Steady: the level's values are the mean of the
+                    // windows that follow (levels::FinalMean).
+                    self.fin = Some(FinalMean {
+                        len: (self.win.count / 4).max(2),
+                        ..FinalMean::default()
+                    });
+                }
+                return Ok(());
+            }
+        };
+        self.fin = None;
         // k ≤ levels < LEVELS_MAX by construction; `get_mut` keeps the step
         // free of a panic path.
         if let Some(slot) = self.levels.get_mut(k) {
@@ -523,7 +541,7 @@ impl Standstill {
         let mut leak = (0.5 * l_raw, 0.5 * l_raw);
         let mut curve = Curve::default();
         for _ in 0..3 {
-            curve = self.curve(r_s, l_sigma, leak.1, t)?;
+            curve = self.curve(r_s, l_sigma, leak, t)?;
             let (l_inc, corr) = branch(&curve, first_bias);
             let (l_inc_top, corr_top) = branch(&curve, self.hf_bias);
             l_sigma = l_raw - corr;
@@ -570,7 +588,7 @@ impl Standstill {
     }
 
     /// The magnetizing curve and the chords' R_R for given R_s and L_σ.
-    fn curve(&self, r_s: f64, l_sigma: f64, l_lr: f64, t: f64) -> Result<Curve, IdError> {
+    fn curve(&self, r_s: f64, l_sigma: f64, leak: (f64, f64), t: f64) -> Result<Curve, IdError> {
         let n = self.p.s.levels as usize;
         let bad = |v: f64| IdError::new(Stage::DcLevels, Reason::Implausible, v as f32);
         let mut c = Curve::default();
@@ -635,9 +653,10 @@ impl Standstill {
             psi_s -= d_psi[k];
         }
         c.n = n;
-        // R_R from the chords above the first, each with its effective
-        // inductance on the curve (commission::curve).
-        c.rotor_resistance(l_lr).ok_or(bad(0.0))?;
+        // R_R from the chords above the first, each against the T model's
+        // lag on the curve (commission::curve).
+        c.rotor_resistance(l_sigma - leak.0, leak.1)
+            .ok_or(bad(0.0))?;
         Ok(c)
     }
 }
