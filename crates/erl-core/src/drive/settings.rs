@@ -178,7 +178,7 @@ pub enum InverterCompensation {
 
 /// An estimate of the voltage the d-axis current model misses, from the
 /// delay predictor's one-period residual (a disturbance observer on the
-/// flux-producing axis; docs/gain-design.md §11).
+/// flux-producing axis; docs/gain-design.md, section 11).
 ///
 /// The current SMC's equivalent control (32) and the predictor share one
 /// model; a voltage it lacks — the back-EMF −(L_m/L_r)·ω·ψ_rq of a frame
@@ -292,7 +292,7 @@ pub struct DriveSettings {
     /// with i_sd* = min(boost·i_sd,rated, i_sd,rated·(1 + 2(boost − 1)·
     /// (ψ_r* − ψ̂_rd)/ψ_r*)): the flux model's time constant shortened
     /// by 1 + 2(boost − 1) near the end, the current back at rated without
-    /// a step when the flux is reached (docs/gain-design.md §2).
+    /// a step when the flux is reached (docs/gain-design.md, section 11).
     pub magnetizing_boost: f32,
     /// The inverter's voltage error fed forward.
     pub inverter_compensation: InverterCompensation,
