@@ -515,4 +515,90 @@ mod tests {
             "the slope alone is off by {worst_slope}"
         );
     }
+
+    /// The exact saturated T model at standstill (Krause's 50 hp machine
+    /// with an S = 7 curve): each chord's mean lag after an ideal current
+    /// step, integrated in time, against the curve's points. The T-model
+    /// reading recovers R_r on every valid chord within 2 % (−1.3 and
+    /// +0.3 %); the inverse-Γ
+    /// chord with the chord-slope referral (the former method) is off by
+    /// more than 5 % on the knee's chord.
+    #[test]
+    fn chords_read_against_the_t_model_recover_r_r() {
+        let (r_r, l_m0, l_ls, l_lr, beta, s) = (0.228, 0.048019, 0.000801, 0.000801, 0.8957, 7.0);
+        let i_m = |p: f64| p / l_m0 * (1.0 + libm::pow(beta * p, s));
+        let l_inc = |p: f64| l_m0 / (1.0 + (s + 1.0) * libm::pow(beta * p, s));
+        let solve = |f: &dyn Fn(f64) -> f64, v: f64| {
+            let (mut lo, mut hi) = (0.0, 5.0);
+            for _ in 0..80 {
+                let m = 0.5 * (lo + hi);
+                if f(m) < v { lo = m } else { hi = m }
+            }
+            0.5 * (lo + hi)
+        };
+        let n = 6;
+        let i_top = 79.34;
+        let mut c = Curve {
+            n,
+            ..Curve::default()
+        };
+        for k in 0..n {
+            c.i[k] = i_top * (k + 1) as f64 / n as f64;
+        }
+        // L_σ at the first injection's bias, I_max/2.
+        let p_b = solve(&i_m, c.i[n / 2 - 1]);
+        let l_par = l_inc(p_b) * l_lr / (l_inc(p_b) + l_lr);
+        let l_sigma = l_ls + l_par;
+        for k in 0..n {
+            c.psi[k] = solve(&i_m, c.i[k]) - l_par * c.i[k];
+        }
+        let mut slope_error = 0.0f64;
+        for k in 1..n {
+            let (i1, p_end) = (c.i[k], solve(&i_m, c.i[k]));
+            let (mut p_r, mut area) = (solve(&i_m, c.i[k - 1]), 0.0);
+            let dt = (l_lr + l_inc(p_r)) / r_r / 4000.0;
+            loop {
+                let p = solve(&|m: f64| l_lr * (i_m(m) - i1) + m, p_r);
+                area += (p_end - p) * dt;
+                if p_end - p < 1e-10 {
+                    break;
+                }
+                p_r -= r_r * (i_m(p) - i1) * dt;
+            }
+            let d_psi = c.psi[k] - c.psi[k - 1];
+            c.tau[k] = area / d_psi;
+            if k == 1 {
+                let mut x = [0.0; KNOTS];
+                let mut y = [0.0; KNOTS];
+                x[1..=n].copy_from_slice(&c.psi[..n]);
+                y[1..=n].copy_from_slice(&c.i[..n]);
+                let h = Monotone::new(&x, &y, n + 1).unwrap();
+                let k_inc = rotor_ratio(d_psi / (c.i[1] - c.i[0]), l_lr);
+                let old = h.effective_inductance(1, 2) / c.tau[1] / (k_inc * k_inc);
+                slope_error = (old / r_r - 1.0).abs();
+            }
+        }
+        let mut per_chord = [0.0; LEVELS_MAX];
+        let d_psi = |k: usize| c.psi[k] - c.psi[k - 1];
+        let largest = (1..n).map(d_psi).fold(0.0, f64::max);
+        for k in (1..n).filter(|&k| d_psi(k) >= MIN_CHORD_FLUX * largest) {
+            // Each chord alone: the others' lags made invalid.
+            let mut one = c;
+            for j in 1..n {
+                if j != k {
+                    one.tau[j] = -1.0;
+                }
+            }
+            one.rotor_resistance(l_sigma - l_ls, l_lr).unwrap();
+            per_chord[k] = one.r_rotor / r_r - 1.0;
+        }
+        assert!(
+            per_chord[1..n].iter().all(|e| e.abs() < 0.02),
+            "per chord R_r errors {per_chord:?}"
+        );
+        assert!(
+            slope_error > 0.05,
+            "former method's knee chord: {slope_error}"
+        );
+    }
 }

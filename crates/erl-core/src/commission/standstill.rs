@@ -27,7 +27,8 @@
 //! curve fit, by first moments: for a step-like x from x₀ to x₁,
 //! M(x) = ∫(x₁ − x) dt/(x₁ − x₀) is its mean rise time, M(ψ_M) = M(i) + τ,
 //! and M(ψ_s)·Δψ_s = L_σ·ΔI·M(i) + Δψ_M·M(ψ_M). So R_R = L_inc/τ on every
-//! chord; their spread is the stage's repeatability.
+//! chord of a linear machine; where it saturates `commission::curve` reads
+//! each chord's lag against the saturated T model instead.
 //!
 //! # The transient inductance
 //! At the level nearest half the test current a sinusoidal voltage of
@@ -212,9 +213,9 @@ pub struct StandstillResult {
     /// Rotor resistance R_R of the inverse-Γ model (Ω): the mean over the
     /// chords of the curve above the first.
     pub r_r: f32,
-    /// The T model's R_r (Ω) under the equal-leakage split, from the chords
-    /// each referred by its incremental L_m/L_r: [`super::rated_flux`]
-    /// refers it to the rated flux.
+    /// The T model's R_r (Ω), each chord's lag read against the saturated
+    /// T model with the identified leakages (`commission::curve`):
+    /// [`super::rated_flux`] refers it to the rated flux.
     pub r_rotor: f32,
     /// The T model's stator and rotor leakages (H): from L_σ at the two
     /// injections' biases, where the curve's incremental inductances
