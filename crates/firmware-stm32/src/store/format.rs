@@ -10,7 +10,7 @@
 //! | 6 | 2 | payload length `n` (bytes) |
 //! | 8 | 4 | sequence number (wraps) |
 //! | 12 | 4 | board id ([`board_id`]: the image's board profile) |
-//! | 16 | `n`, zero-padded to a multiple of 8 | payload: postcard of ([`DriveSettings`], `Option<`[`Nameplate`]`>`) |
+//! | 16 | `n`, zero-padded to a multiple of 8 | payload: [`DriveSettings`] and `Option<`[`Nameplate`]`>` in the fixed layout of [`codec`](super::codec) |
 //! | 16 + pad(n) | 4 | CRC-32 of bytes `0 .. 16 + pad(n)` (header, payload, padding) |
 //! | 20 + pad(n) | 4 | the CRC's complement |
 //!
@@ -22,11 +22,12 @@
 //! is 0.
 //!
 //! [`VERSION`] describes the payload. Version 3 added the motor's nameplate
-//! (the input of `m commission`) after the settings. Any change to
-//! `DriveSettings`, `Nameplate` or a type inside them changes postcard's
-//! bytes: bump [`VERSION`] with it (the
-//! test `the_payload_layout_is_pinned` fails until then), so that a record
-//! of the old layout is reported as `version` and never decoded as the new.
+//! (the input of `m commission`) after the settings; version 4 replaced
+//! postcard's encoding by the fixed layout of [`codec`](super::codec). Any
+//! change to `DriveSettings`, `Nameplate` or a type inside them changes the
+//! layout: bump [`VERSION`] with it (the test
+//! `the_payload_layout_is_pinned` fails until then), so that a record of the
+//! old layout is reported as `version` and never decoded as the new.
 
 use erl_core::DriveSettings;
 use erl_core::design::Nameplate;
@@ -36,7 +37,7 @@ use crate::profile::BoardProfile;
 /// The magic at offset 0.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"ERLS");
 /// The format version this firmware writes and reads.
-pub const VERSION: u16 = 3;
+pub const VERSION: u16 = 4;
 /// The programming unit (bytes): one double word (RM0440, "Flash program
 /// and erase operations": main memory is programmed 64 bits at a time, with
 /// 8 ECC bits).
@@ -225,7 +226,7 @@ pub fn settings(h: &Header, payload: &[u8], board: u32) -> Result<Contents, Reje
     if h.board != board {
         return Err(Rejected::Board);
     }
-    let (s, n): Contents = postcard::from_bytes(payload).map_err(|_| Rejected::Decode)?;
+    let (s, n): Contents = super::codec::decode(payload).ok_or(Rejected::Decode)?;
     s.try_build().map_err(Rejected::Invalid)?;
     Ok((s, n))
 }
@@ -245,9 +246,8 @@ pub fn encode(
     out: &mut [u8; MAX_RECORD],
 ) -> Result<usize, TooLarge> {
     out.fill(0);
-    let n = postcard::to_slice(&(s, nameplate), &mut out[HEADER..HEADER + MAX_PAYLOAD])
-        .map_err(|_| TooLarge)?
-        .len();
+    let n = super::codec::encode(s, nameplate, &mut out[HEADER..HEADER + MAX_PAYLOAD])
+        .ok_or(TooLarge)?;
     out[0..4].copy_from_slice(&MAGIC.to_le_bytes());
     out[4..6].copy_from_slice(&VERSION.to_le_bytes());
     out[6..8].copy_from_slice(&(n as u16).to_le_bytes());
@@ -333,10 +333,11 @@ mod tests {
     fn the_payload_layout_is_pinned() {
         let s = crate::profile::DEFAULT.drive_settings();
         let mut buf = [0u8; MAX_PAYLOAD];
-        let p = postcard::to_slice(&(&s, Some(&Nameplate::PAPER)), &mut buf).unwrap();
+        let n = super::super::codec::encode(&s, Some(&Nameplate::PAPER), &mut buf).unwrap();
+        let p = &buf[..n];
         assert_eq!(
             (VERSION, p.len(), crc32(p)),
-            (3, 344, 0x27F7_2A59),
+            (4, 372, 0xB0EC_C9D4),
             "the serialized form of DriveSettings or Nameplate changed: bump store::format::VERSION"
         );
     }

@@ -9,8 +9,8 @@
 //!   embassy-stm32's blocking flash driver; [`model::ModelFlash`] is a RAM
 //!   model that can cut the power in the middle of any operation.
 //! - [`format`]: one record (magic, version, sequence, board id, payload
-//!   length, the postcard-encoded [`DriveSettings`] and the motor's
-//!   nameplate, CRC-32), valid only once
+//!   length, the [`DriveSettings`] and the motor's nameplate in a fixed
+//!   little-endian layout, CRC-32), valid only once
 //!   its last unit, the commit, is programmed.
 //! - Two slots of one page each ([`SLOTS`]). [`Store::load`] takes the
 //!   newest slot (in wrap-safe sequence order) whose record checks and whose
@@ -43,6 +43,7 @@
 //! assertion keeps it below [`STORE_START`]), so the current-loop interrupt
 //! keeps fetching code and constants while bank 2 is erased or programmed.
 
+mod codec;
 pub mod format;
 pub mod model;
 mod report;
