@@ -13,8 +13,6 @@
 //! sequence from it ([`commission`](self::commission) for the requests and
 //! lines, [`crate::commission`] for the contexts).
 
-use core::fmt::Write;
-
 use erl_core::design::Nameplate;
 use erl_core::{
     Command, CommandError, ControlMode, Drive, DriveSettings, Fault, PositionReference,
@@ -29,6 +27,7 @@ use crate::protocol::{self, ModeArg, OutLine, ProtoError, Request};
 use crate::store::SettingsStore;
 
 pub mod commission;
+mod fault;
 mod stored;
 
 /// Access to the drive, for the duration of a closure.
@@ -80,17 +79,20 @@ pub struct Console {
 /// image about 14 KiB).
 fn board_err(out: &mut OutLine, e: &BoardMismatch) {
     let a = |v: f32| Fixed(v, 2);
-    let _ = match *e {
+    match *e {
         BoardMismatch::Magnetizing {
             i_sd,
             i_board,
             i_hw_trip,
-        } => write!(
+        } => put!(
             out,
-            "err board i_sd={}A exceeds limit={}A (hw trip {}A)",
+            "err board i_sd=",
             a(i_sd),
+            "A exceeds limit=",
             a(i_board),
-            a(i_hw_trip)
+            "A (hw trip ",
+            a(i_hw_trip),
+            "A)"
         ),
         BoardMismatch::Current {
             i_sd,
@@ -99,27 +101,34 @@ fn board_err(out: &mut OutLine, e: &BoardMismatch) {
             i_board,
             i_sq_allowed,
             ..
-        } => write!(
+        } => put!(
             out,
-            "err board i_peak={}A (i_sd={}A i_sq={}A) exceeds limit={}A: speed.i_sq_max <= {}",
+            "err board i_peak=",
             a(i_peak),
+            "A (i_sd=",
             a(i_sd),
+            "A i_sq=",
             a(i_sq),
+            "A) exceeds limit=",
             a(i_board),
+            "A: speed.i_sq_max <= ",
             a(i_sq_allowed)
         ),
         BoardMismatch::Voltage {
             omega_m,
             u_dc_needed,
             u_dc_board,
-        } => write!(
+        } => put!(
             out,
-            "err board u_dc={}V needed at {}rad/s exceeds limit={}V",
+            "err board u_dc=",
             Fixed(u_dc_needed, 0),
+            "V needed at ",
             Fixed(omega_m, 1),
-            Fixed(u_dc_board, 0)
+            "rad/s exceeds limit=",
+            Fixed(u_dc_board, 0),
+            "V"
         ),
-    };
+    }
 }
 
 pub(crate) fn command_error(e: CommandError) -> &'static str {
@@ -247,7 +256,7 @@ impl Console {
     }
 
     fn err(out: &mut OutLine, reason: &str) {
-        let _ = write!(out, "err {reason}");
+        put!(out, "err ", reason);
     }
 
     fn ok(out: &mut OutLine) {
@@ -264,12 +273,13 @@ impl Console {
     fn execute(&mut self, req: Request, drive: &mut impl DriveAccess, out: &mut OutLine) {
         match req {
             Request::Info => {
-                let _ = write!(
+                put!(
                     out,
-                    "ok erl-drive {} board=\"{}\" pwm={}Hz",
-                    env!("CARGO_PKG_VERSION"),
+                    concat!("ok erl-drive ", env!("CARGO_PKG_VERSION"), " board=\""),
                     self.profile.name,
-                    self.profile.pwm_hz
+                    "\" pwm=",
+                    self.profile.pwm_hz,
+                    "Hz"
                 );
             }
             Request::Stop | Request::Mode(ModeArg::Idle) => {
@@ -350,7 +360,7 @@ impl Console {
                     Some(f) => {
                         let _ = out.push_str("ok ");
                         fault_text(out, &f);
-                        let _ = write!(out, " active={}", active as u8);
+                        put!(out, " active=", active as u8);
                     }
                 }
             }
@@ -374,10 +384,8 @@ impl Console {
             Request::Save | Request::Recall | Request::Defaults => Self::err(out, "no-store"),
             Request::Load => {
                 let l = self.load;
-                let _ = write!(
-                    out,
-                    "ok last={} max={} budget={} cycles",
-                    l.last, l.max, l.budget
+                put!(
+                    out, "ok last=", l.last, " max=", l.max, " budget=", l.budget, " cycles"
                 );
             }
         }
@@ -390,7 +398,7 @@ impl Console {
                 Self::ok(out);
             }
             Err(req) => {
-                let _ = write!(out, "err param {} must be {req} {}", f.name(), f.unit());
+                put!(out, "err param ", f.name(), " must be ", req, " ", f.unit());
             }
         }
     }
@@ -406,14 +414,16 @@ impl Console {
                 // Not reachable from the parameter table today (it has no
                 // structural parameter), but answered, not ignored.
                 Err(ReconfigureError::Structural { field }) => {
-                    let _ = write!(
+                    put!(
                         out,
-                        "err param {field} must be unchanged while the inverter runs"
+                        "err param ",
+                        field,
+                        " must be unchanged while the inverter runs"
                     );
                 }
             },
             Err(e) => {
-                let _ = write!(out, "err param {} must be {}", e.path, e.requirement);
+                put!(out, "err param ", e.path, " must be ", e.requirement);
             }
         }
     }
@@ -445,7 +455,7 @@ impl Console {
         out.clear();
         let _ = out.push_str("T ");
         seconds(out, t_ms.saturating_mul(1_000_000), 3);
-        let _ = write!(out, " {}", tel.mode);
+        put!(out, " ", tel.mode);
         for (v, dec) in [
             (tel.omega, 2),
             (tel.omega_ref, 2),
@@ -468,7 +478,7 @@ impl Console {
 /// exact at any uptime (an `f32` of seconds would lose the milliseconds
 /// after four hours).
 fn seconds(out: &mut OutLine, ns: u64, decimals: u32) {
-    let _ = write!(out, "{}", ns / 1_000_000_000);
+    put!(out, ns / 1_000_000_000);
     if decimals > 0 {
         let _ = out.push('.');
         let frac = ns % 1_000_000_000;
@@ -482,7 +492,8 @@ fn seconds(out: &mut OutLine, ns: u64, decimals: u32) {
 
 /// `<kind> t=<s> value=<v> limit=<l>`.
 fn fault_text(out: &mut OutLine, f: &Fault) {
-    let _ = write!(out, "{:?} t=", f.kind);
+    fault::kind(out, f.kind);
+    let _ = out.push_str(" t=");
     seconds(out, f.t.nanos(), 4);
     let _ = out.push_str(" value=");
     sci(out, f.value);

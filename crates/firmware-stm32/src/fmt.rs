@@ -200,7 +200,7 @@ impl Text {
         true
     }
 
-    fn write_to(&self, out: &mut impl Write) -> fmt::Result {
+    fn write_to(&self, out: &mut (impl Write + ?Sized)) -> fmt::Result {
         // Only ASCII was pushed, so this never fails.
         out.write_str(core::str::from_utf8(&self.buf[..self.len]).map_err(|_| fmt::Error)?)
     }
@@ -303,7 +303,7 @@ fn fixed_text(t: &mut Text, v: f32, decimals: u32) {
 
 /// Writes `v` in the shortest scientific form that [`parse_f32`] reads back
 /// to the same `f32`: `-1e3`, `1.54e-2`, `0e0`; `NaN`, `inf`, `-inf`.
-pub fn write_sci(out: &mut impl Write, v: f32) -> fmt::Result {
+pub fn write_sci(out: &mut (impl Write + ?Sized), v: f32) -> fmt::Result {
     let mut t = Text::new();
     sci_text(&mut t, v);
     t.write_to(out)
@@ -312,7 +312,7 @@ pub fn write_sci(out: &mut impl Write, v: f32) -> fmt::Result {
 /// Writes `v` with `decimals` (≤ 9) digits after the point, rounded to
 /// nearest; magnitudes of 10¹⁸ and more in scientific form. No minus sign on
 /// a value that rounds to zero.
-pub fn write_fixed(out: &mut impl Write, v: f32, decimals: u32) -> fmt::Result {
+pub fn write_fixed(out: &mut (impl Write + ?Sized), v: f32, decimals: u32) -> fmt::Result {
     let mut t = Text::new();
     fixed_text(&mut t, v, decimals);
     t.write_to(out)
@@ -335,6 +335,76 @@ pub struct Fixed(pub f32, pub u32);
 impl fmt::Display for Fixed {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write_fixed(f, self.0, self.1)
+    }
+}
+
+/// One piece of a console line, appended by [`put!`](crate::put) without
+/// `core::fmt`'s `Formatter` (its padding, integer and `Debug` code cost
+/// about 4 KB of the image): text, an unsigned integer in decimal, a
+/// [`Sci`] or [`Fixed`] number, or a parameter path.
+pub trait Piece {
+    /// Appends the piece; a full buffer truncates the line.
+    fn put(&self, out: &mut dyn Write);
+}
+
+impl Piece for &str {
+    fn put(&self, out: &mut dyn Write) {
+        let _ = out.write_str(self);
+    }
+}
+
+impl Piece for char {
+    fn put(&self, out: &mut dyn Write) {
+        let _ = out.write_char(*self);
+    }
+}
+
+impl Piece for u64 {
+    fn put(&self, out: &mut dyn Write) {
+        let mut t = Text::new();
+        t.push_uint(*self, 1);
+        let _ = t.write_to(out);
+    }
+}
+
+macro_rules! uint_piece {
+    ($($t:ty),*) => {$(
+        impl Piece for $t {
+            fn put(&self, out: &mut dyn Write) {
+                u64::from(*self).put(out);
+            }
+        }
+    )*};
+}
+uint_piece!(u8, u16, u32);
+
+impl Piece for usize {
+    fn put(&self, out: &mut dyn Write) {
+        (*self as u64).put(out);
+    }
+}
+
+impl Piece for Sci {
+    fn put(&self, out: &mut dyn Write) {
+        let _ = write_sci(out, self.0);
+    }
+}
+
+impl Piece for Fixed {
+    fn put(&self, out: &mut dyn Write) {
+        let _ = write_fixed(out, self.0, self.1);
+    }
+}
+
+/// The path's segments joined by `.`, as its `Display` prints it.
+impl Piece for erl_core::ParamPath {
+    fn put(&self, out: &mut dyn Write) {
+        for (i, seg) in self.segments().iter().enumerate() {
+            if i > 0 {
+                let _ = out.write_char('.');
+            }
+            let _ = out.write_str(seg);
+        }
     }
 }
 

@@ -27,6 +27,17 @@
 #[cfg(test)]
 extern crate std;
 
+/// Appends pieces ([`fmt::Piece`]) to a line: `put!(out, "err ", reason)`.
+/// `write!` would do the same through `core::fmt`'s `Formatter`, which the
+/// image then links (docs/firmware.md, "Image budget").
+#[macro_export]
+macro_rules! put {
+    ($out:expr $(, $piece:expr)* $(,)?) => {{
+        let out: &mut dyn core::fmt::Write = $out;
+        $( $crate::fmt::Piece::put(&$piece, out); )*
+    }};
+}
+
 pub mod commission;
 pub mod console;
 pub mod fmt;

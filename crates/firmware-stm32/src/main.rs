@@ -40,7 +40,12 @@ fn panic(info: &core::panic::PanicInfo) -> ! {
     // Interrupts off first: the current loop must not run again and set MOE.
     cortex_m::interrupt::disable();
     embassy_stm32::pac::TIM1.bdtr().modify(|w| w.set_moe(false));
-    defmt::error!("panic: {}", defmt::Display2Format(info));
+    // The location and a message without arguments, through defmt: the
+    // message's arguments would need core::fmt's Formatter (padding and
+    // integer code, about 2 KB), which nothing else in the image links.
+    let (file, line) = info.location().map_or(("?", 0), |l| (l.file(), l.line()));
+    let message = info.message().as_str().unwrap_or("(formatted)");
+    defmt::error!("panic at {=str}:{=u32}: {=str}", file, line, message);
     loop {
         cortex_m::asm::wfi();
     }

@@ -30,7 +30,7 @@
 //! with `fault`, `T` (telemetry) and `commission` (its progress and
 //! result; its failure is an unsolicited `err commission <stage>: …`). A refused request changes nothing.
 
-use core::fmt::{self, Write};
+use core::fmt;
 
 use crate::fmt::Sci;
 use crate::params::{NameplateField, ParamId};
@@ -326,7 +326,7 @@ pub fn seal(line: &mut OutLine, checksummed: bool) {
         // A 160-byte buffer leaves room for " *255" after any reply we write;
         // if it ever did not, the reply stays without a checksum and the
         // host refuses it: never a wrong one.
-        let _ = write!(line, " *{n}");
+        crate::put!(line, " *", n);
     }
 }
 

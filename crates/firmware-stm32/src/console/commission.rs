@@ -18,8 +18,6 @@
 //!   (inverter off, the previous settings back). Numbers through
 //!   [`crate::fmt`]'s [`Sci`]/[`Fixed`], never `core`'s float formatting.
 
-use core::fmt::Write;
-
 use erl_core::commission::Stage;
 use erl_core::commission::sequence::{Progress, Sequence, SequenceError, SequenceSettings};
 use erl_core::design::Duty;
@@ -66,18 +64,23 @@ enum Outcome {
 
 /// `err commission <stage>: <reason>`.
 fn failure(out: &mut OutLine, e: &SequenceError) {
-    let _ = write!(out, "err commission {}: ", e.stage().name());
-    let _ = match *e {
-        SequenceError::Stage(id) => write!(out, "{} (value {})", id.reason.text(), Sci(id.value)),
-        SequenceError::Fault { fault, .. } => write!(out, "protection tripped: {:?}", fault.kind),
+    put!(out, "err commission ", e.stage().name(), ": ");
+    match *e {
+        SequenceError::Stage(id) => {
+            put!(out, id.reason.text(), " (value ", Sci(id.value), ")");
+        }
+        SequenceError::Fault { fault, .. } => {
+            put!(out, "protection tripped: ");
+            super::fault::kind(out, fault.kind);
+        }
         SequenceError::Refused { error, .. } => {
-            write!(out, "the drive refused the stage: {}", command_error(error))
+            put!(out, "the drive refused the stage: ", command_error(error));
         }
         SequenceError::Design { error, .. } => {
             let p = error.param();
-            write!(out, "{} must be {}", p.path, p.requirement)
+            put!(out, p.path, " must be ", p.requirement);
         }
-    };
+    }
 }
 
 impl Console {
@@ -100,7 +103,7 @@ impl Console {
     /// `m commission`.
     pub(super) fn start_commission(&mut self, drive: &mut impl DriveAccess, out: &mut OutLine) {
         let e = |out: &mut OutLine, why: &str| {
-            let _ = write!(out, "err commission {why}");
+            put!(out, "err commission ", why);
         };
         if drive.commissioning(|_| ()).is_none() {
             return e(out, "unavailable");
@@ -115,21 +118,25 @@ impl Console {
             _ => return e(out, "not-idle: stop the drive first (x)"),
         }
         if let Some(f) = NameplateField::unset(&self.nameplate) {
-            let _ = write!(
+            put!(
                 out,
-                "err commission {} not set (s {} <{}>)",
+                "err commission ",
                 f.name(),
+                " not set (s ",
                 f.name(),
-                f.unit()
+                " <",
+                f.unit(),
+                ">)"
             );
             return;
         }
         let l = &self.settings.limits;
         if !(u_dc > l.u_dc_min && u_dc < l.u_dc_max) {
-            let _ = write!(
+            put!(
                 out,
-                "err commission bus u_dc={}V outside limits.u_dc_min..u_dc_max",
-                Fixed(u_dc, 1)
+                "err commission bus u_dc=",
+                Fixed(u_dc, 1),
+                "V outside limits.u_dc_min..u_dc_max"
             );
             return;
         }
@@ -146,11 +153,13 @@ impl Console {
                 let seq = seq.keeping_board_settings(&self.settings);
                 drive.commissioning(|c| c.start(seq));
                 self.report = Report::default();
-                let _ = write!(
+                put!(
                     out,
-                    "ok commission u_dc={}V i_max={}A",
+                    "ok commission u_dc=",
                     Fixed(u_dc, 1),
-                    Fixed(board.i_max, 2)
+                    "V i_max=",
+                    Fixed(board.i_max, 2),
+                    "A"
                 );
             }
         }
@@ -233,7 +242,7 @@ impl Console {
             && self.report.stage != Some(stage)
         {
             self.report.stage = Some(stage);
-            let _ = write!(out, "commission stage {}", stage.name());
+            put!(out, "commission stage ", stage.name());
             return true;
         }
         let Some(outcome) = self.report.pending else {
@@ -241,11 +250,8 @@ impl Console {
         };
         let line = self.report.printed;
         self.report.printed += 1;
-        let _ = match (outcome, line) {
-            (Outcome::Failed(e), 0) => {
-                failure(out, &e);
-                Ok(())
-            }
+        match (outcome, line) {
+            (Outcome::Failed(e), 0) => failure(out, &e),
             (
                 Outcome::Done {
                     r_s,
@@ -257,14 +263,19 @@ impl Console {
                     ..
                 },
                 0,
-            ) => write!(
+            ) => put!(
                 out,
-                "commission motor r_s={}ohm l_sigma={}H r_r={}ohm l_m={}H psi_r={}Wb n_p={}",
+                "commission motor r_s=",
                 Sci(r_s),
+                "ohm l_sigma=",
                 Sci(l_sigma),
+                "H r_r=",
                 Sci(r_r),
+                "ohm l_m=",
                 Sci(l_m),
+                "H psi_r=",
                 Sci(psi),
+                "Wb n_p=",
                 n_p
             ),
             (
@@ -277,17 +288,22 @@ impl Console {
                     ..
                 },
                 1,
-            ) => write!(
+            ) => put!(
                 out,
-                "commission mechanics j={}kg_m2 f_v={}N_m_s encoder counts={} direction={} passes={}",
+                "commission mechanics j=",
                 Sci(j),
+                "kg_m2 f_v=",
                 Sci(f_v),
+                "N_m_s encoder counts=",
                 counts,
+                " direction=",
                 if direction < 0 { "-1" } else { "+1" },
+                " passes=",
                 passes
             ),
-            (Outcome::Done { .. }, 2) => out.write_str(
-                "commission done: the designed settings are in use, not saved (save keeps them)",
+            (Outcome::Done { .. }, 2) => put!(
+                out,
+                "commission done: the designed settings are in use, not saved (save keeps them)"
             ),
             _ => {
                 self.report.pending = None;

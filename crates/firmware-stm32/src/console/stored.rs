@@ -8,8 +8,6 @@
 //! flash operation; and while a save runs the console does nothing else, so
 //! no request can start the drive until it has finished.
 
-use core::fmt::Write;
-
 use erl_core::{DriveSettings, Mode, ReconfigureError};
 
 use super::{Console, DriveAccess};
@@ -41,14 +39,18 @@ impl Console {
         };
         if req == Request::Save {
             let plate = (self.nameplate != crate::params::NO_NAMEPLATE).then_some(&self.nameplate);
-            let _ = match store.save(&self.settings, plate) {
-                Ok(s) => write!(
+            match store.save(&self.settings, plate) {
+                Ok(s) => put!(
                     out,
-                    "ok saved slot={} seq={} bytes={}",
-                    s.slot, s.seq, s.bytes
+                    "ok saved slot=",
+                    s.slot,
+                    " seq=",
+                    s.seq,
+                    " bytes=",
+                    s.bytes
                 ),
-                Err(e) => write!(out, "err save {}", e.name()),
-            };
+                Err(e) => put!(out, "err save ", e.name()),
+            }
             return;
         }
         let l = store.load();
@@ -56,7 +58,7 @@ impl Console {
             (Some(s), Some((slot, seq))) => {
                 if self.apply(s, drive, out) {
                     self.nameplate = l.nameplate.unwrap_or(crate::params::NO_NAMEPLATE);
-                    let _ = write!(out, "ok loaded slot={slot} seq={seq}");
+                    put!(out, "ok loaded slot=", slot, " seq=", seq);
                 }
             }
             _ => {
@@ -75,15 +77,17 @@ impl Console {
                     true
                 }
                 Err(ReconfigureError::Structural { field }) => {
-                    let _ = write!(
+                    put!(
                         out,
-                        "err param {field} must be unchanged while the inverter runs"
+                        "err param ",
+                        field,
+                        " must be unchanged while the inverter runs"
                     );
                     false
                 }
             },
             Err(e) => {
-                let _ = write!(out, "err param {} must be {}", e.path, e.requirement);
+                put!(out, "err param ", e.path, " must be ", e.requirement);
                 false
             }
         }

@@ -1,27 +1,23 @@
 //! The store's report lines, for the console (and defmt) at boot and for
 //! `load`.
 
-use core::fmt::Write;
-
 use super::format::Rejected;
 use super::{Loaded, Slot};
 use crate::protocol::OutLine;
 
 fn slot_text(out: &mut OutLine, s: &Slot) {
-    let _ = match *s {
-        Slot::Valid { seq } => write!(out, "seq{seq}"),
+    match *s {
+        Slot::Valid { seq } => put!(out, "seq", seq),
         Slot::Checked {
             why: Rejected::Invalid(e),
             ..
-        } => write!(out, "invalid-settings:{}", e.path),
+        } => put!(out, "invalid-settings:", e.path),
         Slot::Checked {
             why: Rejected::Version(v),
             ..
-        } => write!(out, "version:{v}"),
-        Slot::Checked { why, .. } | Slot::Unusable(why) => {
-            out.push_str(why.name()).map_err(|_| core::fmt::Error)
-        }
-    };
+        } => put!(out, "version:", v),
+        Slot::Checked { why, .. } | Slot::Unusable(why) => put!(out, why.name()),
+    }
 }
 
 /// ` (slot0=<state> slot1=<state>)`: `seq<N>` for a valid record, else the
@@ -29,7 +25,7 @@ fn slot_text(out: &mut OutLine, s: &Slot) {
 /// `invalid-settings:<path>`, `read-error`, `length`).
 pub fn slots_text(out: &mut OutLine, l: &Loaded) {
     for (i, s) in l.slots.iter().enumerate() {
-        let _ = write!(out, "{}slot{i}=", if i == 0 { " (" } else { " " });
+        put!(out, if i == 0 { " (" } else { " " }, "slot", i, "=");
         slot_text(out, s);
     }
     let _ = out.push(')');
@@ -50,7 +46,7 @@ pub fn boot_report(out: &mut OutLine, l: &Loaded, dual_bank: bool) -> bool {
     }
     match l.from {
         Some((slot, seq)) => {
-            let _ = write!(out, "store loaded slot={slot} seq={seq}");
+            put!(out, "store loaded slot=", slot, " seq=", seq);
         }
         None => {
             let _ = out.push_str("store defaults: no valid slot");
