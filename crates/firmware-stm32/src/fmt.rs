@@ -339,8 +339,9 @@ impl fmt::Display for Fixed {
 }
 
 /// One piece of a console line, appended by [`put!`](crate::put) without
-/// `core::fmt`'s `Formatter` (its padding, integer and `Debug` code cost
-/// about 4 KB of the image): text, an unsigned integer in decimal, a
+/// `core::fmt`'s `Formatter` (its padding, integer and `Debug` code, and
+/// the argument tables of each `write!`, cost 1.3 KB of the image): text,
+/// an unsigned integer in decimal, a
 /// [`Sci`] or [`Fixed`] number, or a parameter path.
 pub trait Piece {
     /// Appends the piece; a full buffer truncates the line.

@@ -15,9 +15,9 @@
 //! `format` fails until then). The decoder refuses a payload that ends
 //! early, has bytes left over or holds an unknown variant index.
 //!
-//! Written by hand instead of derived (serde and postcard): the generic
-//! serializer and deserializer of every settings type cost about 8 KB of
-//! the image's 128 KiB flash (docs/firmware.md, "Image size").
+//! Written by hand instead of derived (serde and postcard): postcard's
+//! serializer and deserializer of the settings types cost 4.9 KB more of
+//! the image's 128 KiB flash than this (docs/firmware.md, "Image budget").
 
 use erl_core::adapt::{MrasSettings, RotorAdaptation};
 use erl_core::current::CurrentSmcSettings;
