@@ -158,6 +158,32 @@ fn a_bad_newest_record_falls_back_to_the_other_slot_or_the_defaults() {
     assert_eq!(st.load().settings, Some(set(3)));
 }
 
+/// Records of the previous format (version 3, postcard's encoding) in both
+/// slots, as an image before the fixed-layout codec left them: refused as
+/// `version:3`, the built-in defaults used, and the boot line a warning.
+#[test]
+fn records_of_the_previous_format_are_refused_and_the_defaults_used() {
+    let mut st = store(5);
+    for (i, seq) in [(0, 4), (1, 5)] {
+        put(&mut st, i, &set(i as u32), seq, board());
+        let page = st.flash().page_mut(i);
+        page[4..6].copy_from_slice(&3u16.to_le_bytes());
+        let n = usize::from(u16::from_le_bytes([page[6], page[7]]));
+        let at = format::HEADER + format::padded(n);
+        let crc = format::crc32(&page[..at]);
+        page[at..at + 4].copy_from_slice(&crc.to_le_bytes());
+        page[at + 4..at + 8].copy_from_slice(&(!crc).to_le_bytes());
+    }
+    let l = st.load();
+    assert_eq!(l.settings, None);
+    let mut out = crate::protocol::OutLine::new();
+    assert!(boot_report(&mut out, &l, true), "a warning");
+    assert_eq!(
+        out.as_str(),
+        "warn store defaults: no valid slot (slot0=version:3 slot1=version:3)"
+    );
+}
+
 #[test]
 fn nothing_is_written_while_the_inverter_is_on_or_on_a_single_bank_chip() {
     let mut st = store(7);
