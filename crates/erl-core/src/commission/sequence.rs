@@ -182,7 +182,19 @@ pub struct Sequence {
     /// configuration ([`Sequence::keeping_board_settings`]).
     board_settings: Option<(CurrentSensing, SvmSettings)>,
     state: State,
+    /// Periods left of the rest before the first mechanical run (`None`:
+    /// not begun), see [`REST_ROTOR_TIME_CONSTANTS`].
+    rest: Option<u32>,
 }
+
+/// The inverter stays off this many identified rotor time constants
+/// τ_r = L_M/R_R between the encoder stage and the first speed-controlled
+/// run: the rotating field leaves a rotor flux at an angle the drive's flux
+/// model does not know (it starts from zero), and magnetizing against it
+/// gives torque −(3/2)n_p·ψ_rq·i_sd the drive does not see (on a 37 kW motor
+/// with τ_r = 0.5 s the shaft ran up to 170 rad/s and tripped). After
+/// 5·τ_r less than 1 % of the flux is left.
+pub const REST_ROTOR_TIME_CONSTANTS: f32 = 5.0;
 
 impl Sequence {
     /// Checks the nameplate and the board; an error names the nameplate
@@ -198,6 +210,7 @@ impl Sequence {
             rated,
             board_settings: None,
             state: State::Start,
+            rest: None,
         })
     }
 
@@ -466,6 +479,21 @@ impl Sequence {
                 j_design,
                 pass,
             } => {
+                if pass == 1 {
+                    let left = match self.rest {
+                        Some(n) => n,
+                        None => {
+                            let m = &cfg.settings().motor;
+                            let tau_r = m.l_r / m.r_r;
+                            (REST_ROTOR_TIME_CONSTANTS * tau_r / self.s.board.t_s) as u32
+                        }
+                    };
+                    if left > 0 {
+                        self.rest = Some(left - 1);
+                        self.state = State::Apply(action);
+                        return Ok(None);
+                    }
+                }
                 swap(drive, cfg, Stage::Mechanics)?;
                 drive
                     .command(Command::Run(ControlMode::Speed))
