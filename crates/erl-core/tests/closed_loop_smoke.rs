@@ -234,3 +234,61 @@ fn the_reference_pi_cascade_tracks_speed_steps() {
     assert!(e1 < 0.5 && e3 < 0.5 && e4 < 0.5, "{e1} {e3} {e4}");
     assert!(lo > 0.9702 && hi < 1.0098, "flux [{lo}, {hi}]");
 }
+
+/// The mean d-current error i_sd* − i_sd (A) and the plant's rotor-flux
+/// magnitude (Wb) over the last 0.2 s of 100 rad/s under 10 N·m, with the
+/// controller's R_r 40 % high and its adaptation off: a frame error whose
+/// back-EMF lands on the d-axis.
+fn detuned_d_current(disturbance: erl_core::drive::CurrentDisturbance) -> (f64, f64) {
+    let mut s = DriveSettings::digital(2e-4);
+    s.motor.r_r *= 1.4;
+    s.rotor_adaptation = erl_core::adapt::RotorAdaptation::Off;
+    s.current_disturbance = disturbance;
+    let cfg = s.try_build().unwrap();
+    let t_s = cfg.t_s() as f64;
+    let mut drive = Drive::new(cfg);
+    let mut bench = Bench::new(PAPER, true);
+    bench.magnetize(0.99);
+    drive.start_magnetized(ControlMode::Speed).unwrap();
+    let (mut e_sum, mut psi_sum, mut n) = (0.0, 0.0, 0);
+    for _ in 0..(1.2 / t_s).round() as usize {
+        let t = bench.t;
+        bench.t_l = if t >= 0.3 { 10.0 } else { 0.0 };
+        drive
+            .set_speed_reference(SpeedReference {
+                omega: 100.0,
+                omega_dot: 0.0,
+            })
+            .unwrap();
+        let now = bench.now();
+        control_period(&mut drive, &mut bench, now).expect("no fault");
+        if t >= 1.0 {
+            let tel = drive.telemetry();
+            e_sum += (tel.i_dq_ref.d - tel.i_dq.d) as f64;
+            psi_sum += bench.flux_magnitude();
+            n += 1;
+        }
+        bench.advance(t_s);
+    }
+    (e_sum / n as f64, psi_sum / n as f64)
+}
+
+#[test]
+fn the_d_axis_disturbance_estimate_holds_the_d_current_under_a_frame_error() {
+    use erl_core::drive::CurrentDisturbance;
+    let (e_off, psi_off) = detuned_d_current(CurrentDisturbance::Off);
+    let (e_on, psi_on) = detuned_d_current(CurrentDisturbance::DAxis {
+        time_constant: 5e-3,
+    });
+    eprintln!(
+        "i_sd* - i_sd: off {e_off:.4} A, on {e_on:.4} A; flux off {psi_off:.4}, on {psi_on:.4} Wb"
+    );
+    // Without it the SMC, proportional inside its layer, leaves the
+    // frame error's d-voltage as a d-current offset; with it the mean
+    // offset is gone (the ADC-free bench: only the step's ripple is left).
+    assert!(e_off.abs() > 0.1, "{e_off}");
+    assert!(
+        e_on.abs() < 0.2 * e_off.abs() && e_on.abs() < 0.03,
+        "{e_on} vs {e_off}"
+    );
+}
