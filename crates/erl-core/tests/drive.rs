@@ -105,6 +105,51 @@ fn magnetizing_times_out_when_no_current_flows() {
     assert_eq!(out.unwrap_err().kind, FaultKind::MagnetizingTimeout);
 }
 
+/// A board that held its outputs for a bootstrap charge over the first
+/// periods of magnetizing: with `restart_start` after each held step the
+/// start afterwards is the fresh start's, period for period, and its
+/// timeout comes as many periods later.
+#[test]
+fn a_restarted_start_is_a_fresh_start() {
+    const HELD: u64 = 50;
+    let mut fresh = drive();
+    let mut held = drive();
+    for d in [&mut fresh, &mut held] {
+        d.command(Command::Run(ControlMode::Speed)).unwrap();
+        run(d, 0, 1024, healthy).unwrap();
+        assert_eq!(d.mode(), Mode::Magnetizing);
+    }
+    for k in 1024..1024 + HELD {
+        assert!(matches!(held.step(&healthy(k)), Ok(PwmCommand::On(_))));
+        held.restart_start();
+    }
+    for k in 1024..1024 + 300 {
+        let a = fresh.step(&healthy(k));
+        let b = held.step(&healthy(k + HELD));
+        match (a, b) {
+            (Ok(PwmCommand::On(x)), Ok(PwmCommand::On(y))) => {
+                for (p, q) in x.iter().zip(y.iter()) {
+                    assert!((p - q).abs() < 1e-6, "period {k}: {x:?} against {y:?}");
+                }
+            }
+            other => panic!("period {k}: {other:?}"),
+        }
+    }
+    // No current ever flows: both time out, the held one HELD periods later.
+    let timeout = |d: &mut Drive, k0: u64| {
+        (k0..k0 + 10_000)
+            .find(|&k| d.step(&healthy(k)).is_err())
+            .expect("magnetizing times out")
+    };
+    let kf = timeout(&mut fresh, 1324);
+    let kh = timeout(&mut held, 1324 + HELD);
+    assert_eq!(kh, kf + HELD);
+    // Outside a start it changes nothing.
+    let mut idle = drive();
+    idle.restart_start();
+    assert_eq!(idle.mode(), Mode::Idle);
+}
+
 #[test]
 fn undervoltage_blocks_the_start_but_not_idle() {
     let mut d = drive();

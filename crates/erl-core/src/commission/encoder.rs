@@ -197,6 +197,11 @@ pub struct EncoderCheck {
 }
 
 impl EncoderCheck {
+    /// The plan this run was built from.
+    pub(crate) fn plan(&self) -> EncoderCheckPlan {
+        self.p
+    }
+
     /// Starts with the field at rest on α.
     pub fn new(p: EncoderCheckPlan) -> Self {
         Self {

@@ -341,6 +341,11 @@ pub enum Output {
 }
 
 impl Standstill {
+    /// The plan this run was built from.
+    pub(crate) fn plan(&self) -> StandstillPlan {
+        self.p
+    }
+
     /// Starts at zero current, zero flux.
     pub fn new(p: StandstillPlan) -> Self {
         let mut reg = Regulator::new(p.kp, p.ki_t_s, 0.0);

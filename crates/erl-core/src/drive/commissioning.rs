@@ -52,6 +52,14 @@ impl CommissionRun {
             CommissionStage::Encoder(p) => Self::Encoder(EncoderCheck::new(p)),
         }
     }
+
+    /// The same stage from its first period.
+    pub(super) fn restarted(&self) -> Self {
+        match self {
+            Self::Standstill(r) => Self::Standstill(Standstill::new(r.plan())),
+            Self::Encoder(r) => Self::Encoder(EncoderCheck::new(r.plan())),
+        }
+    }
 }
 
 /// The stage's period: its voltage through the modulator, or its end (the

@@ -388,6 +388,29 @@ impl Drive {
         Ok(())
     }
 
+    /// The inverter did not apply the duties of the step just taken: the
+    /// board held its outputs for a bootstrap charge (all low sides on) at
+    /// the start of a switching run. A start in progress begins again at its
+    /// first period, so that nothing integrates voltages that were never
+    /// applied: magnetizing is entered again, and a commissioning stage is
+    /// re-created from its plan. Other modes are left as they are (a board
+    /// charges only when the inverter goes from off to on, which only the
+    /// starts do). The host's boards never hold their outputs and never call
+    /// it.
+    pub fn restart_start(&mut self) {
+        let st = &mut self.st;
+        match st.mode {
+            Mode::Magnetizing => st.enter_magnetizing(),
+            Mode::Commissioning => {
+                if let Some(run) = &st.commission {
+                    st.commission = Some(run.restarted());
+                    st.commission_v = Default::default();
+                }
+            }
+            _ => {}
+        }
+    }
+
     /// The outcome of the last commissioning stage, once it has ended.
     pub fn commission_outcome(&self) -> Option<Result<CommissionDone, crate::commission::IdError>> {
         self.st.commission_outcome
