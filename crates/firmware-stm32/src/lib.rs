@@ -7,6 +7,9 @@
 //! - [`params`]: the parameters a user can get and set, by name;
 //! - [`profile`]: a board's scaling, limits and pin map as data, and the
 //!   motor-versus-board check;
+//! - [`bridge`]: the bridge's safe state (every exception handler's first
+//!   act), the bootstrap pre-charge before each switching run, and the
+//!   crash record reported on the next boot;
 //! - [`inrush`]: the inrush limiter and the bus check that gates a start;
 //! - [`console`]: requests applied to the drive, replies, fault reports,
 //!   telemetry;
@@ -38,6 +41,7 @@ macro_rules! put {
     }};
 }
 
+pub mod bridge;
 pub mod commission;
 pub mod console;
 pub mod fmt;

@@ -6,14 +6,24 @@
 //! | `current_loop` (ADC1_2) | 15 | one `Drive::step` per PWM period, deadline check |
 //! | `commission_poll` | 14 | while commissioning: the sequence's short part (`Sequence::advance`) once per PWM period, spawned by the current loop |
 //! | LPUART1, SysTick | 3 | embassy's buffered UART, RTIC's timer queue |
-//! | `console` | 2 | UART requests, replies, fault reports, telemetry; commissioning's long evaluations (no lock held) and its lines |
-//! | `supervisor` | 1 | watchdog, LED, temperature conversion |
+//! | `supervisor` | 3 | watchdog (petted only while the current loop runs), LED, temperature conversion, inrush limiter |
+//! | `console` | 2 | UART requests, replies, fault reports, telemetry; commissioning's lines |
+//! | `idle` | 0 | commissioning's long evaluations (no lock held while they run) |
+//!
+//! The supervisor sits above the console, so no console work (a save, a
+//! long reply) holds off the watchdog, which watches only the current
+//! loop's liveness; the evaluations run below everything, so the console
+//! keeps answering while they run.
+//!
+//! Every exception handler (HardFault, DefaultHandler, NMI, panic) puts the
+//! inverter in its safe state first (`firmware_stm32::bridge::safe_state`),
+//! records the cause for the next boot, and waits for the watchdog's reset.
 //!
 //! Commissioning (`firmware_stm32::commission`): the current loop never
 //! runs any of it; `commission_poll` holds the drive's lock only for
 //! `Sequence::advance` (copies and commands); the standstill fits and the
-//! gain designs run in the console task on a copy of the sequence, with no
-//! lock held, so the current loop preempts them as it preempts the console.
+//! gain designs run in the idle task on a copy of the sequence, with no
+//! lock held, so every task preempts them.
 //!
 //! On the host this file is a stub: build the image inside
 //! `crates/firmware-stm32`.
@@ -22,7 +32,7 @@
 #[cfg(not(target_os = "none"))]
 fn main() {
     eprintln!(
-        "firmware-stm32: build the image with `cargo build --release` in crates/firmware-stm32"
+        "firmware-stm32: build the image with `cargo build --release --features <board>` in crates/firmware-stm32 (docs/boards.md)"
     );
 }
 
@@ -37,9 +47,8 @@ rtic_monotonics::systick_monotonic!(Mono, 1_000);
 #[cfg(target_os = "none")]
 #[panic_handler]
 fn panic(info: &core::panic::PanicInfo) -> ! {
-    // Interrupts off first: the current loop must not run again and set MOE.
-    cortex_m::interrupt::disable();
-    embassy_stm32::pac::TIM1.bdtr().modify(|w| w.set_moe(false));
+    use firmware_stm32::bridge::CrashKind;
+    firmware_stm32::hardware::enter_safe_state(CrashKind::Panic, 0);
     // The location and a message without arguments, through defmt: the
     // message's arguments would need core::fmt's Formatter (padding and
     // integer code, about 2 KB), which nothing else in the image links.
@@ -51,16 +60,45 @@ fn panic(info: &core::panic::PanicInfo) -> ! {
     }
 }
 
+/// A HardFault (MemManage, BusFault and UsageFault are disabled and
+/// escalate to it): the inverter off before anything else, as ST's G4
+/// `HardFault_Handler` switches the PWM off first. cortex-m-rt's default
+/// would loop with the bridge switching at its last duties until the
+/// watchdog fired.
+#[cfg(target_os = "none")]
+#[cortex_m_rt::exception]
+unsafe fn HardFault(ef: &cortex_m_rt::ExceptionFrame) -> ! {
+    firmware_stm32::hardware::stop(firmware_stm32::bridge::CrashKind::HardFault, ef.pc())
+}
+
+/// An interrupt enabled without a handler: the same as a HardFault.
+#[cfg(target_os = "none")]
+#[cortex_m_rt::exception]
+unsafe fn DefaultHandler(irqn: i16) {
+    firmware_stm32::hardware::stop(firmware_stm32::bridge::CrashKind::Unhandled(irqn), 0)
+}
+
 /// The NMI: a double ECC error in a flash read (the settings store reading
 /// a double word whose programming a power cut interrupted) is noted and
-/// the read fails; any other source (clock security system, SRAM parity)
-/// stops the drive.
+/// the read fails. The clock security system (the HSE failed: SYSCLK is on
+/// HSI now, and TIM1 has had a system break) and any other source (SRAM
+/// parity, an ECC error in code) stop the drive.
 #[cfg(target_os = "none")]
 #[cortex_m_rt::exception]
 unsafe fn NonMaskableInt() {
-    if !firmware_stm32::hardware::flash::on_nmi() {
-        firmware_stm32::hardware::fatal();
+    use embassy_stm32::pac;
+    use firmware_stm32::bridge::CrashKind;
+    if firmware_stm32::hardware::flash::on_nmi() {
+        return;
     }
+    let kind = if pac::RCC.cifr().read().cssf() {
+        // Cleared, or the NMI would be taken again at once.
+        pac::RCC.cicr().write(|w| w.set_cssc(true));
+        CrashKind::ClockFailure
+    } else {
+        CrashKind::Nmi
+    };
+    firmware_stm32::hardware::stop(kind, 0);
 }
 
 #[cfg(target_os = "none")]
@@ -77,15 +115,15 @@ mod app {
     use erl_core::hal::control_period;
     use erl_core::{Drive, FaultKind, Mode};
     use firmware_stm32::commission::Commissioning;
-    #[cfg(feature = "board-commissioning")]
-    use firmware_stm32::commission::evaluate_pending;
     use firmware_stm32::console::{Console, DriveAccess, LoopLoad};
     use firmware_stm32::hardware::board::{BUS_CODE, G474Board, NO_SAMPLE, TEMP_CODE, TEMPERATURE};
     use firmware_stm32::hardware::clock::{Clock, SYSCLK_HZ};
     use firmware_stm32::hardware::flash::{self as g4flash, G4Flash};
     use firmware_stm32::hardware::{self, init as setup_hw};
     use firmware_stm32::inrush::Inrush;
-    use firmware_stm32::profile::{BoardProfile, DEFAULT, TemperatureSensor};
+    use firmware_stm32::profile::{
+        BoardProfile, IHM09M1_ON_NUCLEO_G474RE, SELECTED, TemperatureSensor,
+    };
     use firmware_stm32::protocol::{MAX_LINE, OutLine};
     use firmware_stm32::store::{self, Store, format::board_id};
     use firmware_stm32::stream::{self, MAX_FRAME, Record};
@@ -95,7 +133,13 @@ mod app {
 
     use super::Mono;
 
-    static PROFILE: BoardProfile = DEFAULT;
+    static PROFILE: BoardProfile = SELECTED;
+    // `hardware::init::setup` wires exactly this routing: the profile the
+    // image is built for must name it.
+    const _: () = assert!(
+        SELECTED.pins.same(&IHM09M1_ON_NUCLEO_G474RE),
+        "the board profile's pin map is not the routing hardware::init implements"
+    );
     /// The bus is charged and checked and the inrush limiter bypassed: the
     /// console lets the drive run.
     static POWER_READY: AtomicBool = AtomicBool::new(false);
@@ -144,6 +188,8 @@ mod app {
         store: Store<G4Flash>,
         /// The store's boot report, sent when the console starts.
         boot_line: OutLine,
+        /// The previous run's crash, if any, sent after it.
+        crash_line: OutLine,
         /// The drivers that must outlive `init` (dropping one stops it).
         _hw: setup_hw::Hardware,
     }
@@ -192,8 +238,10 @@ mod app {
         let csr = pac::RCC.csr().read();
         let watchdog_reset = csr.iwdgrstf() || csr.wwdgrstf();
         pac::RCC.csr().modify(|w| w.set_rmvf(true));
+        let crash = hardware::take_crash();
 
         let p = embassy_stm32::init(setup_hw::config());
+        setup_hw::finish_clock_switch();
         // Halted by the debugger: TIM1 and the watchdog freeze too.
         pac::DBGMCU.apb2fzr().modify(|w| w.set_tim1(true));
         pac::DBGMCU.apb1lfzr().modify(|w| w.set_iwdg(true));
@@ -224,11 +272,11 @@ mod app {
 
         // The settings: the newest valid slot of the store (checked and
         // built like a console `s`), or the built-in defaults with a warning.
-        let dual_bank = g4flash::dual_bank();
-        let mut store = Store::new(G4Flash::new(flash), board_id(&PROFILE), dual_bank);
+        let pages = store::Pages::of(g4flash::flash_kib(), g4flash::dual_bank());
+        let mut store = Store::new(G4Flash::new(flash, pages), board_id(&PROFILE), pages);
         let loaded = store.load();
         let mut boot_line = OutLine::new();
-        if store::boot_report(&mut boot_line, &loaded, dual_bank) {
+        if store::boot_report(&mut boot_line, &loaded, pages) {
             defmt::warn!("{=str}", boot_line.as_str());
         } else {
             defmt::info!("{=str}", boot_line.as_str());
@@ -246,8 +294,14 @@ mod app {
         if watchdog_reset {
             drive.trip(FaultKind::WatchdogReset, erl_core::Instant::ZERO, 0.0, 0.0);
         }
+        let mut crash_line = OutLine::new();
+        if let Some(c) = crash {
+            c.report(&mut crash_line);
+            defmt::warn!("{=str}", crash_line.as_str());
+        }
         defmt::info!(
-            "erl-drive firmware: {} at {} Hz PWM, watchdog reset: {}",
+            "erl-drive firmware: board {} ({}) at {} Hz PWM, watchdog reset: {}",
+            PROFILE.id,
             PROFILE.name,
             PROFILE.pwm_hz,
             watchdog_reset
@@ -287,6 +341,7 @@ mod app {
                 stream_count: 0,
                 store,
                 boot_line,
+                crash_line,
                 _hw: hw,
             },
         )
@@ -315,6 +370,11 @@ mod app {
         let tx = cx.local.stream_tx;
         cx.shared.drive.lock(|d| {
             let _ = control_period(d, board, now);
+            // The bridge held this period's duties for its bootstrap
+            // charge: the start begins again once it switches.
+            if board.held() {
+                d.restart_start();
+            }
             // The stream: one record every `every` periods, copied, never
             // waited for (a full queue drops it; the gap in `k` shows it).
             if every != 0 {
@@ -380,25 +440,22 @@ mod app {
     /// registers one and completes when the ring is empty; a line (at most
     /// 162 bytes) then fits the 512-byte ring at once.
     async fn send(uart: &mut BufferedUart<'static>, line: &OutLine) {
-        if Mono::timeout_after(50.millis(), uart.flush())
-            .await
-            .is_err()
-        {
-            return;
-        }
         let mut bytes: Vec<u8, 164> = Vec::new();
         let _ = bytes.extend_from_slice(line.as_bytes());
         let _ = bytes.extend_from_slice(b"\r\n");
-        let _ = Mono::timeout_after(50.millis(), uart.write_all(&bytes)).await;
+        send_bytes(uart, &bytes).await;
     }
 
     /// The UART console.
-    #[task(priority = 2, shared = [drive, commissioning], local = [uart, console, stream_rx, store, boot_line])]
+    #[task(priority = 2, shared = [drive, commissioning], local = [uart, console, stream_rx, store, boot_line, crash_line])]
     async fn console(mut cx: console::Context) {
         let uart = cx.local.uart;
         let console = cx.local.console;
         let store = cx.local.store;
         send(uart, cx.local.boot_line).await;
+        if !cx.local.crash_line.is_empty() {
+            send(uart, cx.local.crash_line).await;
+        }
         let mut line: Vec<u8, MAX_LINE> = Vec::new();
         let mut discarding = false;
         let mut out = OutLine::new();
@@ -461,12 +518,10 @@ mod app {
             if console.poll_fault(&mut Locked(&mut cx.shared.drive), &mut out) {
                 send(uart, &out).await;
             }
-            // Commissioning: the long evaluation on a copy, no lock held;
-            // its progress and result lines.
+            // Commissioning (its long evaluations run in `idle`): its
+            // progress and result lines.
             {
                 let mut both = ConsoleLocks(&mut cx.shared.drive, &mut cx.shared.commissioning);
-                #[cfg(feature = "board-commissioning")]
-                evaluate_pending(&mut both);
                 let active = both.commissioning(|c| c.is_active()).unwrap_or(false);
                 COMMISSIONING.store(active, Ordering::Relaxed);
             }
@@ -485,27 +540,49 @@ mod app {
             while let Some(rec) = cx.local.stream_rx.dequeue() {
                 let mut frame = [0u8; MAX_FRAME];
                 let n = stream::encode(&rec, &mut frame);
-                send_frame(uart, &frame[..n]).await;
+                send_bytes(uart, &frame[..n]).await;
             }
             Mono::delay(1.millis()).await;
         }
     }
 
-    /// Sends one binary stream frame (COBS, its own delimiters, no CRLF)
-    /// once the UART has drained, as [`send`] does for lines.
-    async fn send_frame(uart: &mut BufferedUart<'static>, frame: &[u8]) {
+    /// Sends `bytes` (a line with its CRLF, or one binary stream frame: COBS,
+    /// its own delimiters) once the UART has drained, as [`send`] says.
+    async fn send_bytes(uart: &mut BufferedUart<'static>, bytes: &[u8]) {
         if Mono::timeout_after(50.millis(), uart.flush())
             .await
             .is_err()
         {
             return;
         }
-        let _ = Mono::timeout_after(50.millis(), uart.write_all(frame)).await;
+        let _ = Mono::timeout_after(50.millis(), uart.write_all(bytes)).await;
+    }
+
+    /// Commissioning's long evaluations (the standstill fits, the gain
+    /// design), on a copy of the sequence with no lock held, below every
+    /// task: the console answers and the supervisor pets the watchdog while
+    /// they run. Sleeps otherwise.
+    #[idle(shared = [commissioning])]
+    fn idle(cx: idle::Context) -> ! {
+        #[cfg(feature = "board-commissioning")]
+        let mut c = cx.shared.commissioning;
+        #[cfg(not(feature = "board-commissioning"))]
+        let _ = cx;
+        loop {
+            #[cfg(feature = "board-commissioning")]
+            if let Some((generation, mut seq)) = c.lock(|c| c.job()) {
+                seq.evaluate();
+                c.lock(|c| c.finish_job(generation, seq));
+                continue;
+            }
+            cortex_m::asm::wfi();
+        }
     }
 
     /// The watchdog (petted only while the current loop runs), the LED, the
-    /// temperature conversion, the inrush limiter.
-    #[task(priority = 1, shared = [drive], local = [wdg, led, icl, inrush])]
+    /// temperature conversion, the inrush limiter. Above the console: no
+    /// console work holds it off.
+    #[task(priority = 3, shared = [drive], local = [wdg, led, icl, inrush])]
     async fn supervisor(mut cx: supervisor::Context) {
         let mut last_beat = HEARTBEAT.load(Ordering::Relaxed);
         let mut tick = 0u32;

@@ -9,7 +9,7 @@
 use erl_core::Drive;
 use firmware_stm32::console::Console;
 use firmware_stm32::params::ParamId;
-use firmware_stm32::profile::DEFAULT;
+use firmware_stm32::profile::STEVAL_IHM023V3 as DEFAULT;
 use firmware_stm32::protocol::{MAX_LINE, OutLine};
 
 mod common;

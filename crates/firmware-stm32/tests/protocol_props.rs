@@ -9,7 +9,7 @@ use erl_core::{Drive, DriveSettings};
 use firmware_stm32::console::Console;
 use firmware_stm32::fmt;
 use firmware_stm32::params::{NameplateField, ParamId};
-use firmware_stm32::profile::DEFAULT;
+use firmware_stm32::profile::STEVAL_IHM023V3 as DEFAULT;
 use firmware_stm32::protocol::{self, MAX_LINE, ModeArg, OutLine, Request};
 use firmware_stm32::store::format::board_id;
 use firmware_stm32::store::model::ModelFlash;
@@ -131,7 +131,7 @@ proptest! {
         let settings: DriveSettings = DEFAULT.drive_settings();
         let mut drive = Drive::new(settings.try_build().unwrap());
         let mut console = Console::new(&DEFAULT, settings);
-        let mut st = Store::new(ModelFlash::new(3), board_id(&DEFAULT), true);
+        let mut st = Store::new(ModelFlash::new(3), board_id(&DEFAULT), firmware_stm32::store::Pages::Usable);
         let mut out = OutLine::new();
         for line in lines {
             let before = (*console.settings(), *drive.config(), drive.mode(),

@@ -121,7 +121,11 @@ mod tests {
         let s = BOARD.drive_settings();
         let mut d = Drive::new(s.try_build().unwrap());
         let mut c = Console::new(&BOARD, s);
-        let mut st = Store::new(ModelFlash::new(1), board_id(&BOARD), true);
+        let mut st = Store::new(
+            ModelFlash::new(1),
+            board_id(&BOARD),
+            crate::store::Pages::Usable,
+        );
         assert_eq!(
             ask(&mut c, &mut d, &mut st, "load").as_str(),
             "err load no valid slot (slot0=empty slot1=empty)"

@@ -13,6 +13,8 @@ use erl_core::hal::{
     ThreePhasePwm,
 };
 
+use super::Tim1Regs;
+use crate::bridge::{Bootstrap, Bridge};
 use crate::profile::BoardProfile;
 
 /// Set by the break interrupt: the hardware overcurrent tripped.
@@ -48,7 +50,12 @@ pub struct G474Board {
     /// This period's time.
     pub now: Instant,
     arr: f32,
-    enabled: bool,
+    /// The compare values of the drive's last duties.
+    ccr: [u16; 3],
+    /// The bootstrap pre-charge before each switching run.
+    boot: Bootstrap,
+    /// What the bridge did in the last period.
+    last: Bridge,
 }
 
 impl G474Board {
@@ -59,8 +66,17 @@ impl G474Board {
             samples: Samples::default(),
             now: Instant::ZERO,
             arr: arr as f32,
-            enabled: false,
+            ccr: [arr / 2; 3],
+            boot: Bootstrap::new(profile.bootstrap_charge_periods(), arr / 2),
+            last: Bridge::Off,
         }
+    }
+
+    /// The bridge held this period's duties for its bootstrap charge: the
+    /// caller restarts the drive's start (`Drive::restart_start`).
+    #[inline(always)]
+    pub fn held(&self) -> bool {
+        self.last == Bridge::Held
     }
 
     /// Reads and acknowledges the injected results of ADC1 (a, c, bus) and
@@ -138,36 +154,27 @@ impl PositionEncoder for G474Board {
 impl ThreePhasePwm for G474Board {
     #[inline(always)]
     fn set_duties(&mut self, duties: [f32; 3]) {
-        let tim = pac::TIM1;
-        for (ch, d) in duties.iter().enumerate() {
+        for (c, d) in self.ccr.iter_mut().zip(duties.iter()) {
             // Duties are in [0, 1] from the modulator; `as` saturates anyway.
-            let ccr = (d * self.arr) as u16;
-            tim.ccr(ch).write(|w| w.set_ccr(ccr));
+            *c = (d * self.arr) as u16;
         }
     }
 
+    /// The duties go out through the bootstrap sequencer: from off, every
+    /// low side on first (`crate::bridge::Bootstrap`), MOE set just after
+    /// an update event with the zero compare values loaded.
     #[inline(always)]
     fn enable(&mut self) {
-        if !self.enabled {
-            pac::TIM1.bdtr().modify(|w| w.set_moe(true));
-            self.enabled = true;
-        }
+        self.last = self.boot.period(&mut Tim1Regs, Some(self.ccr));
     }
 
+    /// MOE = 0 with OSSI = 1: every output at its idle level (the
+    /// profile's), all six switches off; 50 % (the zero vector) preloaded,
+    /// so that the next start does not apply the duties from before this
+    /// stop.
     #[inline(always)]
     fn disable(&mut self) {
-        // MOE = 0 with OSSI = 1: every output at its idle level (the
-        // profile's), all six switches off.
-        let tim = pac::TIM1;
-        tim.bdtr().modify(|w| w.set_moe(false));
-        // 50 % on every leg (the zero vector) loads at the next update, so
-        // that a later `enable` does not apply the duties from before this
-        // stop for the rest of its period.
-        let half = (self.arr * 0.5) as u16;
-        for ch in 0..3 {
-            tim.ccr(ch).write(|w| w.set_ccr(half));
-        }
-        self.enabled = false;
+        self.last = self.boot.period(&mut Tim1Regs, None);
     }
 }
 

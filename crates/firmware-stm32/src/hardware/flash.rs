@@ -12,9 +12,14 @@
 //! operation and restores it after.
 //!
 //! embassy's driver, built with the `dual-bank` feature, panics if the chip
-//! is single-bank: it is constructed only after DBANK has been read
-//! ([`dual_bank`]). Every erase and program is refused while TIM1's MOE bit
-//! is set (the inverter on).
+//! is single-bank, and a read beyond the part's flash is a bus fault: it is
+//! constructed only on a chip with the store's pages ([`Pages`], from DBANK
+//! and the FLASHSIZE word, [`flash_kib`]). Every erase and program is
+//! refused while TIM1's MOE bit is set (the inverter on).
+//!
+//! The watchdog is not reloaded here: the supervisor, which reloads it
+//! while the current loop runs, preempts the console task that saves, and
+//! the current loop keeps running from bank 1 during a bank-2 operation.
 //!
 //! A double ECC error on a flash read (a double word whose programming a
 //! power cut interrupted) raises the NMI (RM0440, "Error code correction":
@@ -29,7 +34,7 @@ use embassy_stm32::pac;
 use embassy_stm32::peripherals::FLASH;
 
 use crate::store::format::UNIT;
-use crate::store::{Flash, FlashError, PAGE};
+use crate::store::{Flash, FlashError, PAGE, Pages};
 
 static ECC_SEEN: AtomicBool = AtomicBool::new(false);
 /// A read of the store's pages is in progress.
@@ -40,20 +45,18 @@ pub fn dual_bank() -> bool {
     pac::FLASH.optr().read().dbank()
 }
 
+/// The part's flash size (KiB): RM0440, "Flash size data register",
+/// FLASHSIZE at 0x1FFF_75E0 (16 bits, in the system memory's engineering
+/// bytes).
+pub fn flash_kib() -> u16 {
+    // SAFETY: a read-only word of the system memory, present on every
+    // STM32G4.
+    unsafe { core::ptr::read_volatile(0x1FFF_75E0 as *const u16) }
+}
+
 /// TIM1's main output enable: the inverter's gates can switch.
 fn inverter_on() -> bool {
     pac::TIM1.bdtr().read().moe()
-}
-
-/// Reloads the independent watchdog before a flash operation. The save
-/// runs in the console task, above the supervisor that pets the watchdog
-/// every 10 ms, and a page erase alone takes tens of milliseconds of the
-/// watchdog's 50: without this a save could reset the chip. (The current
-/// loop's liveness is then checked again once the save has ended.)
-fn pet_watchdog() {
-    pac::IWDG
-        .kr()
-        .write(|w| w.set_key(pac::iwdg::vals::Key::RESET));
 }
 
 /// The NMI came from a double ECC error in the flash while the store was
@@ -70,17 +73,18 @@ pub fn on_nmi() -> bool {
     }
 }
 
-/// The store's flash: embassy's driver on a dual-bank chip, nothing on a
-/// single-bank one (every operation fails; the store does not write then).
+/// The store's flash: embassy's driver on a chip with the store's pages,
+/// nothing otherwise (every operation fails; the store neither reads nor
+/// writes then).
 pub struct G4Flash {
     driver: Option<Driver<'static, Blocking>>,
 }
 
 impl G4Flash {
-    /// Takes the FLASH peripheral.
-    pub fn new(p: Peri<'static, FLASH>) -> Self {
+    /// Takes the FLASH peripheral, on a chip whose flash is `pages`.
+    pub fn new(p: Peri<'static, FLASH>, pages: Pages) -> Self {
         Self {
-            driver: dual_bank().then(|| Driver::new_blocking(p)),
+            driver: pages.usable().then(|| Driver::new_blocking(p)),
         }
     }
 
@@ -94,7 +98,6 @@ impl Flash for G4Flash {
         if inverter_on() {
             return Err(FlashError::Driver);
         }
-        pet_watchdog();
         self.driver()?
             .blocking_erase(offset, offset + PAGE as u32)
             .map_err(|_| FlashError::Driver)
@@ -104,7 +107,6 @@ impl Flash for G4Flash {
         if inverter_on() {
             return Err(FlashError::Driver);
         }
-        pet_watchdog();
         self.driver()?
             .blocking_write(offset, unit)
             .map_err(|_| FlashError::Driver)

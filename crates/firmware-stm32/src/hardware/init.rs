@@ -5,7 +5,7 @@
 //! the UART, the LED. The watchdog is started last, by the caller.
 
 use embassy_stm32::adc::{Adc, AdcChannel, AdcConfig, Exten, InjectedAdc, SampleTime};
-use embassy_stm32::gpio::{AfType, Flex, Input, Level, Output, OutputType, Pull, Speed};
+use embassy_stm32::gpio::{AfType, Flex, Level, Output, OutputType, Pull, Speed};
 use embassy_stm32::interrupt::{self, InterruptExt, Priority};
 use embassy_stm32::peripherals::{ADC1, ADC2, IWDG, LPUART1, TIM1, TIM2};
 use embassy_stm32::time::Hertz;
@@ -21,14 +21,7 @@ use embassy_stm32::{Peri, Peripherals, bind_interrupts, pac, triggers};
 
 use super::clock::SYSCLK_HZ;
 use super::pins::{ADC1_RANKS, ADC2_RANKS};
-use crate::profile::{BoardProfile, DEFAULT, IHM09M1_ON_NUCLEO_G474RE};
-
-// `setup` wires exactly this routing: the profile the image is built with
-// must name it.
-const _: () = assert!(
-    DEFAULT.pins.same(&IHM09M1_ON_NUCLEO_G474RE),
-    "the board profile's pin map is not the routing hw::init implements"
-);
+use crate::profile::{BoardProfile, HeldPin, PinLevel};
 
 bind_interrupts!(
     /// The UART's interrupt, serviced by embassy's buffered driver.
@@ -38,7 +31,17 @@ bind_interrupts!(
 );
 
 /// The clock tree: 24 MHz HSE → PLL 340 MHz → 170 MHz system clock, boost
-/// mode; the ADC kernel clock from SYSCLK.
+/// mode; the ADC and LPUART1 kernel clocks from SYSCLK.
+///
+/// The switch to 170 MHz follows RM0440's boost sequence and ST's HAL
+/// (`HAL_RCC_ClockConfig`: "Intermediate step with HCLK prescaler 2
+/// necessary before to go over 80Mhz"): embassy switches SYSCLK with the
+/// AHB prescaler this config gives, /2 (HCLK 85 MHz, wait states for
+/// 85 MHz), and [`finish_clock_switch`] then sets the wait states for
+/// 170 MHz, waits over 1 µs and sets AHB /1. embassy records the bus clocks
+/// at 85 MHz; nothing in the image uses them: TIM1's period and dead time
+/// are written in ticks of 170 MHz, the ADCs and LPUART1 run from SYSCLK
+/// (which both views agree on), SysTick and the DWT are given 170 MHz.
 pub fn config() -> embassy_stm32::Config {
     use embassy_stm32::rcc::*;
     let mut c = embassy_stm32::Config::default();
@@ -55,13 +58,32 @@ pub fn config() -> embassy_stm32::Config {
         divr: Some(PllRDiv::DIV2),
     });
     c.rcc.sys = Sysclk::PLL1_R;
-    c.rcc.ahb_pre = AHBPrescaler::DIV1;
+    c.rcc.ahb_pre = AHBPrescaler::DIV2;
     c.rcc.apb1_pre = APBPrescaler::DIV1;
     c.rcc.apb2_pre = APBPrescaler::DIV1;
     c.rcc.boost = true;
     c.rcc.mux.adc12sel = mux::Adcsel::SYS;
+    c.rcc.mux.lpuart1sel = mux::Uartsel::SYS;
     c.bdma_interrupt_priority = Priority::P14;
     c
+}
+
+/// The second half of the boost switch ([`config`]): flash wait states for
+/// 170 MHz (RM0440, 4 WS in range 1 boost above 136 MHz), then, at least
+/// 1 µs after the switch to the PLL, the AHB prescaler to /1. Then the
+/// clock security system: an HSE failure switches SYSCLK to HSI, raises the
+/// NMI (`CSSF`) and breaks TIM1 (ST's demo enables it too:
+/// `HAL_RCC_EnableCSS()` in its `SystemClock_Config`).
+pub fn finish_clock_switch() {
+    use pac::flash::vals::Latency;
+    use pac::rcc::vals::Hpre;
+    pac::FLASH.acr().modify(|w| w.set_latency(Latency::WS4));
+    while pac::FLASH.acr().read().latency() != Latency::WS4 {}
+    // 1 µs is 85 cycles at 85 MHz: 200 is well over it.
+    cortex_m::asm::delay(200);
+    pac::RCC.cfgr().modify(|w| w.set_hpre(Hpre::DIV1));
+    while pac::RCC.cfgr().read().hpre() != Hpre::DIV1 {}
+    pac::RCC.cr().modify(|w| w.set_csson(true));
 }
 
 /// The drivers that must stay alive (dropping one stops its peripheral).
@@ -77,9 +99,10 @@ pub struct Hardware {
     /// The break-input pins (TIM1_BKIN on PA6, TIM1_BKIN2 on PA11), held in
     /// their alternate function.
     pub break_pins: [Flex<'static>; 2],
-    /// PB12–PB15: inputs with pull-ups, never driven (a previous routing
-    /// drove PB13–PB15; ST's Nucleo-64 shields put a break line on PB14).
-    pub held: [Input<'static>; 4],
+    /// PB12–PB15, never driven (a previous routing drove PB13–PB15; ST's
+    /// Nucleo-64 shields put a break line on PB14): as the profile's
+    /// [`GateLevels::held`](crate::profile::GateLevels) says.
+    pub held: [Flex<'static>; 4],
     /// TIM1's auto-reload value.
     pub arr: u16,
 }
@@ -179,17 +202,17 @@ pub fn setup(
     // running output match.
     pwm.set_off_state_selection_idle(Ossi::IDLE_LEVEL);
     pwm.set_off_state_selection_run(Ossr::IDLE_LEVEL);
-    let low_idle = profile.low_side_active_low;
+    let levels = profile.gate_levels();
     tim.cr2().modify(|w| {
         for i in 0..3 {
-            w.set_ois(i, false);
-            w.set_oisn(i, low_idle);
+            w.set_ois(i, levels.high_off == PinLevel::High);
+            w.set_oisn(i, levels.low_off == PinLevel::High);
         }
     });
     tim.ccer().modify(|w| {
         for i in 0..3 {
             w.set_ccp(i, false);
-            w.set_ccnp(i, low_idle);
+            w.set_ccnp(i, profile.low_side_active_low);
         }
     });
     // Dead time in timer ticks (1/170 MHz).
@@ -229,6 +252,9 @@ pub fn setup(
     let mut bkin2 = Flex::new(p.PA11);
     bkin2.set_as_af_unchecked(af2, AfType::input(Pull::Up));
     pwm.set_break_input_pin_enable(true);
+    // AF2.BK2INE: its reset value is not confirmed for the G4; ST's demo
+    // enables it (`HAL_TIMEx_ConfigBreakInput(…, TIM_BREAKINPUT_BRK2, …)`).
+    pwm.set_break2_input_pin_enable(true);
     pwm.set_break_polarity(BreakInputPolarity::ACTIVE_LOW);
     pwm.set_break_filter(FilterValue::FDTS_DIV8_N8);
     pwm.set_break2_polarity(BreakInputPolarity::ACTIVE_LOW);
@@ -244,6 +270,11 @@ pub fn setup(
         w.set_bif(1, false);
     });
     tim.dier().modify(|w| w.set_bie(true));
+    // The core's LOCKUP (a fault inside HardFault or NMI) breaks TIM1 in
+    // hardware (RM0440, SYSCFG_CFGR2.CLL: "connects the lockup output of
+    // the Cortex-M4 to the break input of TIM1/8/15/16/17/20"); set once,
+    // cleared only by a reset.
+    pac::SYSCFG.cfgr2().modify(|w| w.set_cll(true));
     pwm.enable(Channel::Ch1);
     pwm.enable(Channel::Ch2);
     pwm.enable(Channel::Ch3);
@@ -251,14 +282,27 @@ pub fn setup(
     if !phase_updates_to_the_peak() {
         super::fatal();
     }
+    // LOCK level 1 as ST's demo sets it (`TIM_LOCKLEVEL_1`): the dead time,
+    // the idle levels (OISx, OISxN) and the break configuration (BKE, BKP,
+    // AOE, the filters) can no longer be written until reset. MOE stays
+    // writable. The write keeps every other field as it is.
+    tim.bdtr()
+        .modify(|w| w.set_lock(pac::timer::vals::Lock::LEVEL1));
 
     // --- ADCs: injected sequences on TIM1_TRGO2, rising edge. -----------
+    // Sampling times at 42.5 MHz, at least ST's demo's (6.5 cycles at
+    // 17 MHz, 382 ns, for the currents; 24.5 cycles at 17 MHz, 1.44 µs, for
+    // the bus and the heatsink): 24.5 cycles (576 ns) and 92.5 cycles
+    // (2.18 µs), the next settings up. ADC1's sequence then ends 179 cycles
+    // (4.2 µs) after the trigger, ADC2's (b, temperature: 142 cycles) before
+    // it; phase C's sample ends 1.45 µs after the trigger, inside the
+    // low-side window's 5 µs half (`min_low_side_window_ns`).
     let adc1 = Adc::new(p.ADC1, AdcConfig::default());
     let adc1 = adc1.setup_injected_conversions(
         [
-            (p.PA0.degrade_adc(), SampleTime::CYCLES12_5),
-            (p.PC0.degrade_adc(), SampleTime::CYCLES12_5),
-            (p.PA1.degrade_adc(), SampleTime::CYCLES24_5),
+            (p.PA0.degrade_adc(), SampleTime::CYCLES24_5),
+            (p.PC0.degrade_adc(), SampleTime::CYCLES24_5),
+            (p.PA1.degrade_adc(), SampleTime::CYCLES92_5),
         ],
         triggers::TIM1_TRGO2,
         Exten::RISING_EDGE,
@@ -267,8 +311,8 @@ pub fn setup(
     let adc2 = Adc::new(p.ADC2, AdcConfig::default());
     let adc2 = adc2.setup_injected_conversions(
         [
-            (p.PC1.degrade_adc(), SampleTime::CYCLES12_5),
-            (p.PC2.degrade_adc(), SampleTime::CYCLES24_5),
+            (p.PC1.degrade_adc(), SampleTime::CYCLES24_5),
+            (p.PC2.degrade_adc(), SampleTime::CYCLES92_5),
         ],
         triggers::TIM1_TRGO2,
         Exten::RISING_EDGE,
@@ -284,11 +328,14 @@ pub fn setup(
     };
     let encoder = Qei::new(p.TIM2, p.PA15, p.PB3, qcfg);
     pac::TIM2.arr().write_value(u32::MAX);
-    // Input filter: 8 samples at 170 MHz (47 ns), far below the 3 µs between
-    // edges of a 2500-line encoder at 200 rad/s, against switching noise.
+    // Input filter: 8 samples at fDTS/16 (CKD = /1: 10.6 MHz), 753 ns, as
+    // ST's default 0.7 µs (`crate::profile::ENCODER_FILTER_NS`): pulses
+    // shorter than that (switching noise) are not counts. A 2500-line
+    // encoder's channel pulses last twice that up to 834 rad/s
+    // (`BoardProfile::encoder_speed_limit`).
     pac::TIM2.ccmr_input(0).modify(|w| {
-        w.set_icf(0, pac::timer::vals::FilterValue::FCK_INT_N8);
-        w.set_icf(1, pac::timer::vals::FilterValue::FCK_INT_N8);
+        w.set_icf(0, pac::timer::vals::FilterValue::FDTS_DIV16_N8);
+        w.set_icf(1, pac::timer::vals::FilterValue::FDTS_DIV16_N8);
     });
 
     // --- LPUART1 on the ST-LINK virtual COM port. -----------------------
@@ -316,12 +363,19 @@ pub fn setup(
         }
         None => icl.set_as_input(Pull::None),
     }
-    let held = [
-        Input::new(p.PB12, Pull::Up),
-        Input::new(p.PB13, Pull::Up),
-        Input::new(p.PB14, Pull::Up),
-        Input::new(p.PB15, Pull::Up),
+    let mut held = [
+        Flex::new(p.PB12),
+        Flex::new(p.PB13),
+        Flex::new(p.PB14),
+        Flex::new(p.PB15),
     ];
+    for pin in &mut held {
+        match levels.held {
+            HeldPin::Analog => pin.set_as_analog(),
+            HeldPin::Pulled(PinLevel::High) => pin.set_as_input(Pull::Up),
+            HeldPin::Pulled(PinLevel::Low) => pin.set_as_input(Pull::Down),
+        }
+    }
 
     let led = Output::new(p.PA5, Level::Low, Speed::Low);
     Setup {

@@ -64,6 +64,12 @@ pub const STEVAL_IHM023V3: BoardProfile = BoardProfile {
     // [WB-HV] "U/V/W Driver Low side driving signal polarity" = 0 "Active
     // low", high side = 1 "Active high"; [DEMO] OCNPolarity LOW.
     low_side_active_low: true,
+    // [L6390] Table 8: LIN has a pull-up (its logic-0 input current is the
+    // pull-up's), HIN a pull-down (its logic-1 current): an undriven input
+    // is off.
+    gate_inputs_pulled_off: true,
+    // [MCT] CHARGE_BOOT_CAP_MS = 10.
+    bootstrap_charge_ms: 10,
     pwm_hz: 5000,
     // [WB-HV] "Expected over-current threshold" = "6.25" (A).
     i_hw_trip: 6.25,
@@ -144,6 +150,11 @@ pub const STEVAL_IPM15B: BoardProfile = BoardProfile {
     // [WB-IPM15B] "U/V/W Driver High side" and "Low side driving signal
     // polarity" = 1 "Active high".
     low_side_active_low: false,
+    // [SLLIMM] the SLLIMM inputs' pull-downs (about 375 kΩ, 40 µA at
+    // 15 V): an undriven input is off.
+    gate_inputs_pulled_off: true,
+    // [MCT] CHARGE_BOOT_CAP_MS = 10.
+    bootstrap_charge_ms: 10,
     pwm_hz: 5000,
     // [WB-IPM15B] "Expected over-current threshold" = "13" (comparator
     // "0.52" V over "Over current network gain" "0.04" V/A).
@@ -172,4 +183,22 @@ pub const STEVAL_IPM15B: BoardProfile = BoardProfile {
     inrush: None,
     encoder_lines: 2500,
     pins: &IHM09M1_ON_NUCLEO_G474RE,
+};
+
+/// The STEVAL-IPM15B for its first spin from a bench supply: everything as
+/// [`STEVAL_IPM15B`] but the bus range. The IPM's gate drive runs from its
+/// own 15 V VCC, so the power stage switches at any bus voltage; the limit
+/// is this project's choice, not ST's: 60 V, the extra-low-voltage DC limit
+/// under which the bus is safe to touch, with the trip below it. The
+/// current limits stay the board's; the motor-versus-board check then
+/// bounds the speed the bus can reach.
+pub const STEVAL_IPM15B_LV: BoardProfile = BoardProfile {
+    name: "STEVAL-IPM15B (bench supply, <=60 V) + X-NUCLEO-IHM09M1 + NUCLEO-G474RE",
+    id: "steval-ipm15b-lv",
+    // 60 V ELV limit (the bus must never reach it: the trip is 4 V below).
+    u_dc_max: 56.0,
+    // 20 V less 10 %.
+    u_dc_min: 18.0,
+    u_dc_rated: [20.0, 60.0],
+    ..STEVAL_IPM15B
 };

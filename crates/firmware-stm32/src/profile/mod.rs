@@ -20,6 +20,16 @@
 //! - `[ICL]`: `Middlewares/ST/MotorControl/MCSDK/MCLib/Any/Src/inrush_current_limiter.c`.
 //! - `[UM1823]`: ST UM1823 (STEVAL-IHM023V3), introduction: "125 VDC to
 //!   400 VDC … low-voltage DC applications up to 35 VDC".
+//! - `[MCT]`: the `mc_tasks.c` that ST's MCSDK generates for a project:
+//!   `#define CHARGE_BOOT_CAP_MS 10`, the low-side-on time before each
+//!   start (with `R3_2_TurnOnLowSides` in `[R3G4]`).
+//! - `[L6390]`: ST L6390 datasheet (Doc ID 14493 Rev 7), Table 8 "Logic
+//!   inputs": the LIN input bias current at logic 0 (a pull-up) and HIN's at
+//!   logic 1 (a pull-down).
+//! - `[SLLIMM]`: ST STGIPS20C60T-H datasheet (DocID026322), Table 10: the
+//!   SLLIMM inputs' bias current at 15 V (40 µA, a pull-down of about
+//!   375 kΩ); the STEVAL-IPM15B's STGIB15CH60TS-L lists no interlock
+//!   (DS10424).
 //! - `[G431RB]`: `…/STMCWB/assets/xml/board/control/NUCLEO-G431RB.xml` (the
 //!   MB1367 Nucleo-64 board, shared with the NUCLEO-G474RE).
 //!
@@ -63,6 +73,43 @@ pub struct InrushLimiter {
     /// start (ms).
     pub settle_ms: u32,
 }
+
+/// A pin's logic level.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PinLevel {
+    /// 0 V.
+    Low,
+    /// VDD.
+    High,
+}
+
+/// What the firmware does with a pin that must never turn a switch on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HeldPin {
+    /// Analog mode, as after reset: not driven, no MCU pull, the input
+    /// buffer off; the driver's own pull decides.
+    Analog,
+    /// An input with the MCU's pull to this level.
+    Pulled(PinLevel),
+}
+
+/// The safe (off) levels of a board's gate-drive inputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GateLevels {
+    /// The high-side inputs' off level (TIM1 OISx).
+    pub high_off: PinLevel,
+    /// The low-side inputs' off level (TIM1 OISxN).
+    pub low_off: PinLevel,
+    /// The held pins (PB12–PB15).
+    pub held: HeldPin,
+}
+
+/// TIM2's encoder input filter (ns): ICF = fDTS/16, N = 8 at 170 MHz,
+/// 8 × 16 / 170 MHz = 753 ns. ST's default "Input Capture filter duration"
+/// is 0.7 µs (the Workbench project of ST's G474 + STEVAL-IHM023V3 demo,
+/// `EvalG474E_3Shunt_IHM23v3_HAL.stmcx`); ST's code rounds it to the same
+/// setting.
+pub const ENCODER_FILTER_NS: u32 = 753;
 
 /// Which NUCLEO-G474RE pin carries each signal, as text (for the docs, the
 /// `i` reply and host-sim's `boards`); `hw::init` implements exactly
@@ -181,6 +228,16 @@ pub struct BoardProfile {
     /// The gate driver's low-side inputs are active low (the L6390's `LIN`
     /// is): TIM1 then inverts CHxN and holds them high while off.
     pub low_side_active_low: bool,
+    /// Every gate-driver input has its own pull to its off level inside the
+    /// driver (the L6390's `LIN` pull-up and `HIN` pull-down, the SLLIMM's
+    /// input pull-downs): a pin the MCU does not drive is off. The held pins
+    /// are then left in analog mode (no MCU pull, input buffer off), as
+    /// after reset; otherwise they are pulled to the low-side off level
+    /// ([`BoardProfile::gate_levels`]).
+    pub gate_inputs_pulled_off: bool,
+    /// The bootstrap pre-charge before each switching run (ms): every low
+    /// side on, the high-side supplies charging (`crate::bridge`).
+    pub bootstrap_charge_ms: u16,
     /// PWM frequency (Hz).
     pub pwm_hz: u32,
     /// The board's hardware overcurrent trip (A).
@@ -207,18 +264,69 @@ pub struct BoardProfile {
     pub pins: &'static PinMap,
 }
 
-/// The profile the firmware is built with (cargo features pick another).
-#[cfg(not(any(feature = "board-ihm023v3-lv", feature = "board-ipm15b")))]
-pub const DEFAULT: BoardProfile = STEVAL_IHM023V3;
-/// The profile the firmware is built with (cargo features pick another).
+/// The boards an image can be built for, as `--features` names them (the
+/// build error and the docs list the same).
+pub const BOARD_FEATURES: [(&str, &str); 4] = [
+    ("board-ihm023v3", "steval-ihm023v3"),
+    ("board-ihm023v3-lv", "steval-ihm023v3-lv"),
+    ("board-ipm15b", "steval-ipm15b"),
+    ("board-ipm15b-lv", "steval-ipm15b-lv"),
+];
+
+// The image has no default board: an image for one inverter flashed onto
+// another can turn every low side on (the IHM023V3's active-low low-side
+// inputs are the IPM15B's active-high ones). Exactly one board feature.
+#[cfg(all(
+    target_os = "none",
+    not(any(
+        feature = "board-ihm023v3",
+        feature = "board-ihm023v3-lv",
+        feature = "board-ipm15b",
+        feature = "board-ipm15b-lv"
+    ))
+))]
+compile_error!(
+    "no inverter board chosen: build with exactly one of --features board-ihm023v3 \
+     (STEVAL-IHM023V3, 125-400 V), board-ihm023v3-lv (STEVAL-IHM023V3, <=35 V), \
+     board-ipm15b (STEVAL-IPM15B, 125-400 V), board-ipm15b-lv (STEVAL-IPM15B, \
+     bench supply 20-60 V); docs/boards.md"
+);
+#[cfg(all(
+    target_os = "none",
+    any(
+        all(feature = "board-ihm023v3", feature = "board-ihm023v3-lv"),
+        all(feature = "board-ihm023v3", feature = "board-ipm15b"),
+        all(feature = "board-ihm023v3", feature = "board-ipm15b-lv"),
+        all(feature = "board-ihm023v3-lv", feature = "board-ipm15b"),
+        all(feature = "board-ihm023v3-lv", feature = "board-ipm15b-lv"),
+        all(feature = "board-ipm15b", feature = "board-ipm15b-lv")
+    )
+))]
+compile_error!(
+    "more than one inverter board chosen: build with exactly one of --features \
+     board-ihm023v3, board-ihm023v3-lv, board-ipm15b, board-ipm15b-lv"
+);
+
+/// The profile the image is built for (its `board-*` feature).
+#[cfg(feature = "board-ihm023v3")]
+pub const SELECTED: BoardProfile = STEVAL_IHM023V3;
+/// The profile the image is built for (its `board-*` feature).
 #[cfg(feature = "board-ihm023v3-lv")]
-pub const DEFAULT: BoardProfile = STEVAL_IHM023V3_LV;
-/// The profile the firmware is built with (cargo features pick another).
-#[cfg(all(feature = "board-ipm15b", not(feature = "board-ihm023v3-lv")))]
-pub const DEFAULT: BoardProfile = STEVAL_IPM15B;
+pub const SELECTED: BoardProfile = STEVAL_IHM023V3_LV;
+/// The profile the image is built for (its `board-*` feature).
+#[cfg(feature = "board-ipm15b")]
+pub const SELECTED: BoardProfile = STEVAL_IPM15B;
+/// The profile the image is built for (its `board-*` feature).
+#[cfg(feature = "board-ipm15b-lv")]
+pub const SELECTED: BoardProfile = STEVAL_IPM15B_LV;
 
 /// Every shipped profile.
-pub const ALL: [BoardProfile; 3] = [STEVAL_IHM023V3, STEVAL_IHM023V3_LV, STEVAL_IPM15B];
+pub const ALL: [BoardProfile; 4] = [
+    STEVAL_IHM023V3,
+    STEVAL_IHM023V3_LV,
+    STEVAL_IPM15B,
+    STEVAL_IPM15B_LV,
+];
 
 // The shipped profiles are checked when the firmware compiles.
 const _: () = {
@@ -345,7 +453,50 @@ impl BoardProfile {
         if self.encoder_lines == 0 || self.encoder_lines > 1 << 28 {
             return err("encoder_lines", "in 1..=2^28");
         }
+        if self.bootstrap_charge_ms == 0 || self.bootstrap_charge_ms > 100 {
+            return err("bootstrap_charge_ms", "in 1..=100 ms");
+        }
         Ok(())
+    }
+
+    /// The bootstrap pre-charge in PWM periods (at least one).
+    pub const fn bootstrap_charge_periods(&self) -> u16 {
+        let n = self.bootstrap_charge_ms as u32 * self.pwm_hz / 1000;
+        if n == 0 { 1 } else { n as u16 }
+    }
+
+    /// The off level of every gate-drive pin, and what the held pins are.
+    /// TIM1's idle levels (OISx, OISxN with MOE = 0 and OSSI = 1) are these
+    /// pin levels; the held pins, which the previous routing drove as low
+    /// sides, are left to the driver's own pulls when it has them, or pulled
+    /// to the low-side off level.
+    pub const fn gate_levels(&self) -> GateLevels {
+        let low_off = if self.low_side_active_low {
+            PinLevel::High
+        } else {
+            PinLevel::Low
+        };
+        GateLevels {
+            // Both boards' high-side inputs are active high ([WB-HV],
+            // [WB-IPM15B] "High side driving signal polarity" = 1).
+            high_off: PinLevel::Low,
+            low_off,
+            held: if self.gate_inputs_pulled_off {
+                HeldPin::Analog
+            } else {
+                HeldPin::Pulled(low_off)
+            },
+        }
+    }
+
+    /// The fastest shaft speed (rad/s) at which each encoder channel's
+    /// pulses (two counts of the ×4 decoding) last at least twice TIM2's
+    /// input filter ([`ENCODER_FILTER_NS`]).
+    pub fn encoder_speed_limit(&self) -> f32 {
+        let filter = ENCODER_FILTER_NS as f32 * 1e-9;
+        // A channel is high for 2 of the 4·lines counts per revolution.
+        let counts_per_rad = 4.0 * self.encoder_lines as f32 / (2.0 * core::f32::consts::PI);
+        2.0 / (counts_per_rad * 2.0 * filter)
     }
 
     /// TIM1's auto-reload value: half the period in timer ticks.

@@ -11,7 +11,6 @@ fn every_profile_builds_a_valid_drive() {
             .unwrap_or_else(|e| panic!("{}: {e:?}", p.id));
         assert!((p.t_s() - 2e-4).abs() < 1e-9);
     }
-    assert_eq!(DEFAULT.check(), Ok(()));
 }
 
 #[test]
@@ -163,5 +162,97 @@ fn the_pin_map_is_one_routing() {
     }
     for p in ALL {
         assert!(p.pins.same(&m));
+    }
+}
+
+#[test]
+fn every_gate_pin_rests_at_its_drivers_off_level() {
+    use PinLevel::{High, Low};
+    // The table per board: the IHM023V3's L6390 has active-high HIN and
+    // active-low LIN; the IPM15B's SLLIMM is active high on both; both have
+    // their own input pulls, so the held pins stay analog (undriven).
+    let expect = [
+        ("steval-ihm023v3", Low, High),
+        ("steval-ihm023v3-lv", Low, High),
+        ("steval-ipm15b", Low, Low),
+        ("steval-ipm15b-lv", Low, Low),
+    ];
+    for (p, (id, high_off, low_off)) in ALL.iter().zip(expect) {
+        assert_eq!(p.id, id);
+        let g = p.gate_levels();
+        assert_eq!((g.high_off, g.low_off), (high_off, low_off), "{id}");
+        assert_eq!(g.held, HeldPin::Analog, "{id}");
+    }
+    // Drivers without pulls: the held pins pulled to the low-side off level
+    // (pull-down for active-high inputs, where a pull-up is ON).
+    for (base, level) in [(STEVAL_IPM15B, Low), (STEVAL_IHM023V3, High)] {
+        let p = BoardProfile {
+            gate_inputs_pulled_off: false,
+            ..base
+        };
+        assert_eq!(p.gate_levels().held, HeldPin::Pulled(level), "{}", p.id);
+    }
+}
+
+#[test]
+fn the_encoder_filter_and_the_bootstrap_charge_fit_every_profile() {
+    for p in ALL {
+        // 2500 lines, 753 ns: a channel's pulse (2 counts) lasts 2 × 753 ns
+        // at π/(2·2500·753 ns) = 834 rad/s.
+        let lim = p.encoder_speed_limit();
+        assert!((lim - 834.3).abs() < 0.5, "{}: {lim}", p.id);
+        let omega_max = p.drive_settings().limits.omega_max;
+        assert!(omega_max < lim, "{}: {omega_max} rad/s", p.id);
+        // 10 ms at 5 kHz.
+        assert_eq!(p.bootstrap_charge_periods(), 50, "{}", p.id);
+    }
+    let mut p = STEVAL_IPM15B;
+    p.bootstrap_charge_ms = 0;
+    assert_eq!(p.check().map_err(|e| e.field), Err("bootstrap_charge_ms"));
+}
+
+#[test]
+fn the_ipm15b_bench_profile_runs_below_the_extra_low_voltage_limit() {
+    let lv = STEVAL_IPM15B_LV;
+    assert!(lv.u_dc_max < 60.0 && lv.u_dc_rated[1] <= 60.0);
+    assert!(lv.u_dc_min < lv.u_dc_rated[0]);
+    // Everything but the bus as the IPM15B's.
+    let same = BoardProfile {
+        name: STEVAL_IPM15B.name,
+        id: STEVAL_IPM15B.id,
+        u_dc_max: STEVAL_IPM15B.u_dc_max,
+        u_dc_min: STEVAL_IPM15B.u_dc_min,
+        u_dc_rated: STEVAL_IPM15B.u_dc_rated,
+        ..lv
+    };
+    assert_eq!(same, STEVAL_IPM15B);
+    // Each board feature names a profile.
+    for (feature, id) in BOARD_FEATURES {
+        assert!(ALL.iter().any(|p| p.id == id), "{feature}");
+    }
+    assert_eq!(BOARD_FEATURES.len(), ALL.len());
+}
+
+#[test]
+fn the_no_board_build_error_and_the_features_list_every_board() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let src = std::fs::read_to_string(dir.join("src/profile/mod.rs")).unwrap();
+    let at = src
+        .find("compile_error!(\n    \"no inverter board chosen")
+        .unwrap();
+    let message = &src[at..at + src[at..].find(");").unwrap()];
+    let manifest = std::fs::read_to_string(dir.join("Cargo.toml")).unwrap();
+    for (feature, id) in BOARD_FEATURES {
+        assert!(message.contains(feature), "the build error lacks {feature}");
+        assert!(
+            manifest.contains(&std::format!("\n{feature} = []")),
+            "Cargo.toml lacks the feature {feature}"
+        );
+        assert!(
+            src.contains(&std::format!(
+                "#[cfg(feature = \"{feature}\")]\npub const SELECTED"
+            )),
+            "{feature} selects no profile ({id})"
+        );
     }
 }

@@ -480,7 +480,7 @@ fn take_reaching(r: &mut Take) -> ReachingLawSettings {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::profile::{DEFAULT, STEVAL_IPM15B};
+    use crate::profile::{STEVAL_IHM023V3 as DEFAULT, STEVAL_IPM15B};
 
     fn round_trip(s: &DriveSettings, plate: Option<&Nameplate>) {
         let mut buf = [0u8; 1000];

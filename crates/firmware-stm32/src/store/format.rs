@@ -334,7 +334,7 @@ mod tests {
     /// `VERSION` if the layout changed, and update the length and CRC here.
     #[test]
     fn the_payload_layout_is_pinned() {
-        let s = crate::profile::DEFAULT.drive_settings();
+        let s = crate::profile::STEVAL_IHM023V3.drive_settings();
         let mut buf = [0u8; MAX_PAYLOAD];
         let n = super::super::codec::encode(&s, Some(&Nameplate::PAPER), &mut buf).unwrap();
         let p = &buf[..n];

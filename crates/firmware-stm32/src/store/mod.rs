@@ -72,6 +72,41 @@ pub const SLOTS: [u32; 2] = [FLASH_SIZE - 2 * PAGE as u32, FLASH_SIZE - PAGE as 
 pub const STORE_START: u32 = FLASH_BASE + SLOTS[0];
 
 const _: () = assert!(SLOTS[0] >= BANK2 && SLOTS[1] + PAGE as u32 == FLASH_SIZE);
+
+/// Whether the chip has the store's pages, checked at boot before the store
+/// is touched: a read of an address the part does not have is a bus fault.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pages {
+    /// Dual-bank, [`FLASH_SIZE`] or more: the store reads and writes.
+    Usable,
+    /// DBANK clear (RM0440: the pages are 4 KiB, the layout differs): the
+    /// store neither reads nor writes.
+    SingleBank,
+    /// The part has this many KiB of flash (its FLASHSIZE word, RM0440
+    /// "Flash size data register" at 0x1FFF_75E0), less than the store's
+    /// top address needs (a NUCLEO-G474RE fitted with a 128 KiB G474RB, for
+    /// one): the store neither reads nor writes.
+    TooSmall(u16),
+}
+
+impl Pages {
+    /// The chip's flash: `kib` from its FLASHSIZE word, `dual_bank` its
+    /// DBANK bit.
+    pub fn of(kib: u16, dual_bank: bool) -> Self {
+        if u32::from(kib) * 1024 < FLASH_SIZE {
+            Self::TooSmall(kib)
+        } else if !dual_bank {
+            Self::SingleBank
+        } else {
+            Self::Usable
+        }
+    }
+
+    /// The store may read and write.
+    pub fn usable(self) -> bool {
+        self == Self::Usable
+    }
+}
 const _: () = assert!(MAX_RECORD <= PAGE);
 // The image budget (128 KiB, checked by .ci/run) fits bank 1.
 const _: () = assert!(128 * 1024 <= BANK2);
@@ -172,7 +207,8 @@ impl Loaded {
 /// not touched in any case.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SaveError {
-    /// The chip is single-bank (DBANK clear): the store does not write.
+    /// The chip lacks the store's pages (single-bank, or too little
+    /// flash: [`Pages`]): the store does not write.
     SingleBank,
     /// The inverter is on (checked before every flash operation).
     InverterOn,
@@ -217,17 +253,17 @@ pub struct Saved {
 pub struct Store<F> {
     flash: F,
     board: u32,
-    dual_bank: bool,
+    pages: Pages,
 }
 
 impl<F: Flash> Store<F> {
     /// A store for the image whose board id is `board`
-    /// ([`format::board_id`]); `dual_bank`: the chip's DBANK bit.
-    pub fn new(flash: F, board: u32, dual_bank: bool) -> Self {
+    /// ([`format::board_id`]) on a chip whose flash is `pages`.
+    pub fn new(flash: F, board: u32, pages: Pages) -> Self {
         Self {
             flash,
             board,
-            dual_bank,
+            pages,
         }
     }
 
@@ -236,14 +272,18 @@ impl<F: Flash> Store<F> {
         &mut self.flash
     }
 
-    /// Whether the chip is dual-bank (the store writes only then).
-    pub fn dual_bank(&self) -> bool {
-        self.dual_bank
+    /// Whether the chip has the store's pages (the store reads and writes
+    /// only then).
+    pub fn pages(&self) -> Pages {
+        self.pages
     }
 
     /// Reads and checks slot `i`: its state and, if valid, its settings.
     fn scan(&mut self, i: usize, buf: &mut [u8; MAX_RECORD]) -> (Slot, Option<format::Contents>) {
         let at = SLOTS[i];
+        if !self.pages.usable() {
+            return (Slot::Unusable(Rejected::Read), None);
+        }
         let mut head = [0u8; format::HEADER];
         if self.flash.read(at, &mut head).is_err() {
             return (Slot::Unusable(Rejected::Read), None);
@@ -298,7 +338,7 @@ impl<F: Flash> Store<F> {
     }
 
     fn writable(&mut self) -> Result<(), SaveError> {
-        if !self.dual_bank {
+        if !self.pages.usable() {
             return Err(SaveError::SingleBank);
         }
         if self.flash.inverter_on() {

@@ -29,6 +29,7 @@ pub struct ModelFlash {
     /// A damaged unit reads with an ECC error instead of its pattern.
     pub ecc_on_damage: bool,
     ops: u32,
+    reads: u32,
     cut_at: Option<u32>,
     dead: bool,
     rng: u64,
@@ -47,6 +48,7 @@ impl ModelFlash {
             damaged: [false; UNITS],
             ecc_on_damage: false,
             ops: 0,
+            reads: 0,
             cut_at: None,
             dead: false,
             rng: seed | 1,
@@ -71,6 +73,11 @@ impl ModelFlash {
     /// Operations (erase or program) since power-on.
     pub fn ops(&self) -> u32 {
         self.ops
+    }
+
+    /// Reads so far.
+    pub fn reads(&self) -> u32 {
+        self.reads
     }
 
     /// The power was lost.
@@ -171,6 +178,7 @@ impl Flash for ModelFlash {
     }
 
     fn read(&mut self, offset: u32, buf: &mut [u8]) -> Result<(), FlashError> {
+        self.reads += 1;
         if self.dead {
             return Err(FlashError::PowerLost);
         }

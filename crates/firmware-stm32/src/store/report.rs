@@ -2,7 +2,7 @@
 //! `load`.
 
 use super::format::Rejected;
-use super::{Loaded, Slot};
+use super::{Loaded, Pages, Slot};
 use crate::protocol::OutLine;
 
 fn slot_text(out: &mut OutLine, s: &Slot) {
@@ -37,10 +37,11 @@ pub fn slots_text(out: &mut OutLine, l: &Loaded) {
 /// - `warn store loaded slot=0 seq=5 (slot0=seq5 slot1=crc)`: the newer
 ///   record was not used;
 /// - `warn store defaults: no valid slot (slot0=empty slot1=empty)`;
-/// - ` single-bank: save disabled` appended when DBANK is clear.
-pub fn boot_report(out: &mut OutLine, l: &Loaded, dual_bank: bool) -> bool {
+/// - ` single-bank: save disabled` appended when DBANK is clear;
+/// - ` flash 128 KiB, the store needs 512: save disabled` on a smaller part.
+pub fn boot_report(out: &mut OutLine, l: &Loaded, pages: Pages) -> bool {
     out.clear();
-    let warn = l.from.is_none() || l.newest_rejected().is_some() || !dual_bank;
+    let warn = l.from.is_none() || l.newest_rejected().is_some() || !pages.usable();
     if warn {
         let _ = out.push_str("warn ");
     }
@@ -53,8 +54,19 @@ pub fn boot_report(out: &mut OutLine, l: &Loaded, dual_bank: bool) -> bool {
         }
     }
     slots_text(out, l);
-    if !dual_bank {
-        let _ = out.push_str(" single-bank: save disabled");
+    match pages {
+        Pages::Usable => {}
+        Pages::SingleBank => {
+            let _ = out.push_str(" single-bank: save disabled");
+        }
+        Pages::TooSmall(kib) => put!(
+            out,
+            " flash ",
+            kib,
+            " KiB, the store needs ",
+            super::FLASH_SIZE / 1024,
+            ": save disabled"
+        ),
     }
     warn
 }
@@ -75,14 +87,14 @@ mod tests {
                 Slot::Unusable(Rejected::Crc),
             ],
         };
-        assert!(boot_report(&mut out, &l, true));
+        assert!(boot_report(&mut out, &l, Pages::Usable));
         assert_eq!(
             out.as_str(),
             "warn store defaults: no valid slot (slot0=empty slot1=crc)"
         );
         l.from = Some((1, 6));
         l.slots = [Slot::Valid { seq: 5 }, Slot::Valid { seq: 6 }];
-        assert!(!boot_report(&mut out, &l, true));
+        assert!(!boot_report(&mut out, &l, Pages::Usable));
         assert_eq!(
             out.as_str(),
             "store loaded slot=1 seq=6 (slot0=seq5 slot1=seq6)"
@@ -99,10 +111,17 @@ mod tests {
                 why: Rejected::Invalid(err),
             },
         ];
-        assert!(boot_report(&mut out, &l, false));
+        assert!(boot_report(&mut out, &l, Pages::SingleBank));
         assert_eq!(
             out.as_str(),
             "warn store loaded slot=0 seq=5 (slot0=seq5 slot1=invalid-settings:speed.k_omega) single-bank: save disabled"
+        );
+        l.from = None;
+        l.slots = [Slot::Unusable(Rejected::Read); 2];
+        assert!(boot_report(&mut out, &l, Pages::of(128, true)));
+        assert_eq!(
+            out.as_str(),
+            "warn store defaults: no valid slot (slot0=read-error slot1=read-error) flash 128 KiB, the store needs 512: save disabled"
         );
     }
 }

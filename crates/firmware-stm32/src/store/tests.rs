@@ -1,14 +1,14 @@
 use super::format::{self, MAX_RECORD, Rejected};
 use super::model::ModelFlash;
 use super::*;
-use crate::profile::DEFAULT;
+use crate::profile::STEVAL_IHM023V3 as DEFAULT;
 
 fn board() -> u32 {
     format::board_id(&DEFAULT)
 }
 
 fn store(seed: u64) -> Store<ModelFlash> {
-    Store::new(ModelFlash::new(seed), board(), true)
+    Store::new(ModelFlash::new(seed), board(), Pages::Usable)
 }
 
 /// A set that differs from the defaults in a gain and a motor parameter.
@@ -177,7 +177,7 @@ fn records_of_the_previous_format_are_refused_and_the_defaults_used() {
     let l = st.load();
     assert_eq!(l.settings, None);
     let mut out = crate::protocol::OutLine::new();
-    assert!(boot_report(&mut out, &l, true), "a warning");
+    assert!(boot_report(&mut out, &l, Pages::Usable), "a warning");
     assert_eq!(
         out.as_str(),
         "warn store defaults: no valid slot (slot0=version:3 slot1=version:3)"
@@ -204,9 +204,21 @@ fn nothing_is_written_while_the_inverter_is_on_or_on_a_single_bank_chip() {
         assert_eq!(st.flash().ops(), k - 1);
         assert_eq!(st.load().settings, Some(set(1)));
     }
-    let mut st = Store::new(ModelFlash::new(9), board(), false);
-    assert_eq!(st.save(&set(1)), Err(SaveError::SingleBank));
-    assert_eq!(st.flash().ops(), 0);
+    // Without the store's pages (single-bank, or a part with less flash
+    // than the store's top address) nothing is read or written.
+    assert_eq!(Pages::of(512, true), Pages::Usable);
+    assert_eq!(Pages::of(512, false), Pages::SingleBank);
+    assert_eq!(Pages::of(256, true), Pages::TooSmall(256));
+    assert_eq!(Pages::of(128, false), Pages::TooSmall(128));
+    for pages in [Pages::SingleBank, Pages::TooSmall(128)] {
+        let mut st = Store::new(ModelFlash::new(9), board(), pages);
+        assert_eq!(st.save(&set(1)), Err(SaveError::SingleBank));
+        assert_eq!(st.flash().ops(), 0);
+        let l = st.load();
+        assert_eq!(l.settings, None);
+        assert_eq!(l.slots, [Slot::Unusable(Rejected::Read); 2]);
+        assert_eq!(st.flash().reads(), 0, "{pages:?}: no read");
+    }
     // Settings that do not build are never saved.
     let mut st = store(10);
     let mut bad = set(1);
@@ -249,7 +261,7 @@ fn a_power_cut_during_any_operation_of_a_save_leaves_the_old_or_the_new_set() {
         let mut st = store(11);
         st.flash().ecc_on_damage = ecc;
         // The operations of one whole save: one erase and one program per unit.
-        let mut probe = Store::new(st.flash().clone(), board(), true);
+        let mut probe = Store::new(st.flash().clone(), board(), Pages::Usable);
         probe.save(&set(0)).unwrap();
         let ops = probe.flash().ops();
         assert!(ops > 10, "{ops}");
@@ -259,7 +271,7 @@ fn a_power_cut_during_any_operation_of_a_save_leaves_the_old_or_the_new_set() {
         for i in 0..6 {
             let new = set(i);
             for k in 1..=ops + 1 {
-                let mut trial = Store::new(st.flash().clone(), board(), true);
+                let mut trial = Store::new(st.flash().clone(), board(), Pages::Usable);
                 let got = cut_and_boot(&mut trial, current.as_ref(), &new, k);
                 if got == Some(new) {
                     new_seen += 1;
@@ -307,7 +319,7 @@ mod props {
             ecc in any::<bool>(),
             steps in proptest::collection::vec((settings(), 1u32..80), 1..12),
         ) {
-            let mut st = Store::new(ModelFlash::new(seed), board(), true);
+            let mut st = Store::new(ModelFlash::new(seed), board(), Pages::Usable);
             st.flash().ecc_on_damage = ecc;
             let mut current = None;
             for (new, k) in &steps {

@@ -45,11 +45,11 @@ use erl_core::hal::{apply, read_measurements};
 use erl_core::{Drive, Instant};
 use firmware_stm32::commission::{Commissioning, WithCommissioning, evaluate_pending};
 use firmware_stm32::console::{Console, LoopLoad};
-use firmware_stm32::profile::{BoardProfile, DEFAULT};
+use firmware_stm32::profile::{BoardProfile, STEVAL_IHM023V3};
 use firmware_stm32::protocol::{self, MAX_LINE, OutLine};
 use firmware_stm32::store::format::board_id;
 use firmware_stm32::store::model::ModelFlash;
-use firmware_stm32::store::{SettingsStore, Store};
+use firmware_stm32::store::{Pages, SettingsStore, Store};
 use firmware_stm32::stream::MAX_FRAME;
 use im_plant::plant::LoadTorque;
 
@@ -140,7 +140,7 @@ impl Core {
             dead_time_ns,
             min_dead_time_ns: dead_time_ns,
             encoder_lines: case.drive.encoder_counts_per_rev / 4,
-            ..DEFAULT
+            ..STEVAL_IHM023V3
         }));
         let budget = (case.t_s * SYSCLK_HZ * 0.9) as u32;
         Ok(Self {
@@ -164,7 +164,7 @@ impl Core {
                 ..LoopLoad::default()
             },
             commissioning: Commissioning::new(),
-            store: Store::new(ModelFlash::new(case.seed), board_id(profile), true),
+            store: Store::new(ModelFlash::new(case.seed), board_id(profile), Pages::Usable),
         })
     }
 
