@@ -59,7 +59,7 @@ enum Phase {
 /// What the bridge does in one period, as [`Bootstrap::period`] decides it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Bridge {
-    /// Off: MOE cleared, 50 % loading for the next start.
+    /// Off: MOE cleared, zero compare values preloaded for the next start.
     Off,
     /// Held for the bootstrap charge: the drive's duties are not applied.
     Held,
@@ -73,14 +73,12 @@ pub struct Bootstrap {
     phase: Phase,
     /// Periods with every low side on before the first active period.
     charge_periods: u16,
-    /// The compare value of 50 % duty (ARR/2).
-    half: u16,
 }
 
 impl Bootstrap {
     /// A sequencer that charges for `charge_periods` PWM periods (at least
-    /// one) before each switching run; `half` is ARR/2.
-    pub const fn new(charge_periods: u16, half: u16) -> Self {
+    /// one) before each switching run.
+    pub const fn new(charge_periods: u16) -> Self {
         Self {
             phase: Phase::Off,
             charge_periods: if charge_periods == 0 {
@@ -88,7 +86,6 @@ impl Bootstrap {
             } else {
                 charge_periods
             },
-            half,
         }
     }
 
@@ -125,8 +122,12 @@ impl Bootstrap {
     /// from the next update event.
     pub fn period(&mut self, t: &mut impl Tim1, ccr: Option<[u16; 3]>) -> Bridge {
         let Some(ccr) = ccr else {
+            // Zeros, the values every start begins with: whenever the bridge
+            // has been off over an update event, they are the ones loaded,
+            // even if a late period's writes straddled an update. (A restart
+            // never replays the duties from before the stop.)
             t.set_main_output(false);
-            t.set_compare([self.half; 3]);
+            t.set_compare([0; 3]);
             self.phase = Phase::Off;
             return Bridge::Off;
         };
@@ -346,7 +347,7 @@ mod tests {
     #[test]
     fn the_charge_runs_before_the_first_active_period() {
         for charge in [1u16, 2, 50] {
-            let mut b = Bootstrap::new(charge, HALF);
+            let mut b = Bootstrap::new(charge);
             let mut m = Model::default();
             let duty = [12_000, 5000, 9000];
             let mut want = vec![None; 5];
@@ -377,7 +378,7 @@ mod tests {
 
     #[test]
     fn every_run_after_an_off_period_charges_again() {
-        let mut b = Bootstrap::new(3, HALF);
+        let mut b = Bootstrap::new(3);
         let mut m = Model::default();
         let d = Some([HALF; 3]);
         let want = [d, d, d, d, d, d, None, d, d, d, d, d, d];
@@ -390,11 +391,14 @@ mod tests {
                 Applied, Applied
             ]
         );
-        // Off: MOE clear, 50 % preloaded for the next start.
+        // Off: MOE clear, zeros preloaded for the next start.
         assert!(!m.log[6].0);
-        assert_eq!(m.preload, [HALF; 3]);
+        let mut b2 = Bootstrap::new(3);
+        let mut m2 = Model::default();
+        run(&mut b2, &mut m2, &[d, d, d, d, d, None]);
+        assert_eq!(m2.preload, [0; 3]);
         // A stop during the charge aborts it; the next run charges in full.
-        let mut b = Bootstrap::new(3, HALF);
+        let mut b = Bootstrap::new(3);
         let mut m = Model::default();
         let r = run(&mut b, &mut m, &[d, d, None, d, d, d, d, d]);
         assert_eq!(r, [Held, Held, Off, Held, Held, Held, Applied, Applied]);

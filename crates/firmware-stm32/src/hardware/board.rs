@@ -67,7 +67,7 @@ impl G474Board {
             now: Instant::ZERO,
             arr: arr as f32,
             ccr: [arr / 2; 3],
-            boot: Bootstrap::new(profile.bootstrap_charge_periods(), arr / 2),
+            boot: Bootstrap::new(profile.bootstrap_charge_periods()),
             last: Bridge::Off,
         }
     }
@@ -169,9 +169,9 @@ impl ThreePhasePwm for G474Board {
     }
 
     /// MOE = 0 with OSSI = 1: every output at its idle level (the
-    /// profile's), all six switches off; 50 % (the zero vector) preloaded,
-    /// so that the next start does not apply the duties from before this
-    /// stop.
+    /// profile's), all six switches off; zero compare values preloaded, the
+    /// values the next start's charge begins with, so that it never applies
+    /// the duties from before this stop.
     #[inline(always)]
     fn disable(&mut self) {
         self.last = self.boot.period(&mut Tim1Regs, None);

@@ -42,6 +42,9 @@ bind_interrupts!(
 /// at 85 MHz; nothing in the image uses them: TIM1's period and dead time
 /// are written in ticks of 170 MHz, the ADCs and LPUART1 run from SYSCLK
 /// (which both views agree on), SysTick and the DWT are given 170 MHz.
+/// A later driver that computes from embassy's bus clocks (a timer's
+/// `set_frequency`, a PCLK-clocked UART or SPI, an embassy time driver)
+/// would run twice too fast: embassy offers no way to correct them.
 pub fn config() -> embassy_stm32::Config {
     use embassy_stm32::rcc::*;
     let mut c = embassy_stm32::Config::default();
@@ -282,12 +285,12 @@ pub fn setup(
     if !phase_updates_to_the_peak() {
         super::fatal();
     }
-    // LOCK level 1 as ST's demo sets it (`TIM_LOCKLEVEL_1`): the dead time,
-    // the idle levels (OISx, OISxN) and the break configuration (BKE, BKP,
-    // AOE, the filters) can no longer be written until reset. MOE stays
-    // writable. The write keeps every other field as it is.
-    tim.bdtr()
-        .modify(|w| w.set_lock(pac::timer::vals::Lock::LEVEL1));
+    // TIM1's LOCK is not used. ST's demo sets `TIM_LOCKLEVEL_1`, but the LOCK
+    // bits can be written only once after reset, and any write of BDTR
+    // freezes them (RM0440, TIMx_BDTR): `ComplementaryPwm::new` writes BDTR
+    // first (it sets MOE), so a LOCK written here would be ignored.
+    // Writing BDTR once with LOCK would mean configuring TIM1 without
+    // embassy's PWM driver.
 
     // --- ADCs: injected sequences on TIM1_TRGO2, rising edge. -----------
     // Sampling times at 42.5 MHz, at least ST's demo's (6.5 cycles at
