@@ -150,6 +150,62 @@ fn a_restarted_start_is_a_fresh_start() {
     assert_eq!(idle.mode(), Mode::Idle);
 }
 
+/// The same for a commissioning stage: the standstill stage re-created from
+/// its plan after the held periods runs as a fresh one.
+#[test]
+fn a_restarted_commissioning_stage_is_a_fresh_stage() {
+    use erl_core::commission::standstill::StandstillSettings;
+    const HELD: u64 = 50;
+    let plan = StandstillSettings {
+        t_s: 2e-4,
+        i_max: 9.8,
+        z_base: 220.0 / 6.9,
+        omega_rated: 314.16,
+        levels: 6,
+        level_timeout: 10.0,
+        v_max: 300.0,
+    }
+    .try_build()
+    .unwrap();
+    let mut fresh = drive();
+    let mut held = drive();
+    for d in [&mut fresh, &mut held] {
+        d.commission(erl_core::CommissionStage::Standstill(plan))
+            .unwrap();
+        run(d, 0, 1024, healthy).unwrap();
+        assert_eq!(d.mode(), Mode::Commissioning);
+    }
+    for k in 1024..1024 + HELD {
+        assert!(matches!(held.step(&healthy(k)), Ok(PwmCommand::On(_))));
+        held.restart_start();
+    }
+    // A current that follows the voltage a little, so that the stage's
+    // regulator moves: the same function of the stage's own period count.
+    let meas = |j: u64, k: u64| Measurements {
+        i_abc: Some([
+            0.01 * j.min(200) as f32,
+            -0.005 * j.min(200) as f32,
+            -0.005 * j.min(200) as f32,
+        ]),
+        ..healthy(k)
+    };
+    let mut moved = false;
+    for j in 0..300 {
+        let a = fresh.step(&meas(j, 1024 + j));
+        let b = held.step(&meas(j, 1024 + HELD + j));
+        match (a, b) {
+            (Ok(PwmCommand::On(x)), Ok(PwmCommand::On(y))) => {
+                moved |= x.iter().any(|v| (v - 0.5).abs() > 1e-3);
+                for (p, q) in x.iter().zip(y.iter()) {
+                    assert!((p - q).abs() < 1e-6, "period {j}: {x:?} against {y:?}");
+                }
+            }
+            (a, b) => assert_eq!(a, b, "period {j}"),
+        }
+    }
+    assert!(moved, "the stage applied a voltage");
+}
+
 #[test]
 fn undervoltage_blocks_the_start_but_not_idle() {
     let mut d = drive();
