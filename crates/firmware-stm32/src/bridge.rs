@@ -76,22 +76,13 @@ pub struct Bootstrap {
 }
 
 impl Bootstrap {
-    /// A sequencer that charges for `charge_periods` PWM periods (at least
-    /// one) before each switching run.
+    /// A sequencer that charges for `charge_periods` PWM periods (one if 0)
+    /// before each switching run.
     pub const fn new(charge_periods: u16) -> Self {
         Self {
             phase: Phase::Off,
-            charge_periods: if charge_periods == 0 {
-                1
-            } else {
-                charge_periods
-            },
+            charge_periods,
         }
-    }
-
-    /// Periods of charge before each run.
-    pub fn charge_periods(&self) -> u16 {
-        self.charge_periods
     }
 
     /// The bridge is switching at the drive's duties.
@@ -346,7 +337,7 @@ mod tests {
 
     #[test]
     fn the_charge_runs_before_the_first_active_period() {
-        for charge in [1u16, 2, 50] {
+        for charge in [0u16, 1, 2, 50] {
             let mut b = Bootstrap::new(charge);
             let mut m = Model::default();
             let duty = [12_000, 5000, 9000];
@@ -358,7 +349,8 @@ mod tests {
             // Before it: exactly `charge` periods with MOE set and every
             // compare value 0 (all low sides on), preceded by the arming
             // period (MOE clear, the zero values preloaded).
-            let c = usize::from(charge);
+            // A charge of 0 periods is one.
+            let c = usize::from(charge.max(1));
             for p in &m.log[first - c..first] {
                 assert_eq!(*p, (true, [0, 0, 0]));
             }

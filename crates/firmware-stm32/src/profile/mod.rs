@@ -459,10 +459,10 @@ impl BoardProfile {
         Ok(())
     }
 
-    /// The bootstrap pre-charge in PWM periods (at least one).
+    /// The bootstrap pre-charge in PWM periods (at least one for a profile
+    /// that passes [`check`](Self::check): 1 ms at 1.3 kHz or more).
     pub const fn bootstrap_charge_periods(&self) -> u16 {
-        let n = self.bootstrap_charge_ms as u32 * self.pwm_hz / 1000;
-        if n == 0 { 1 } else { n as u16 }
+        (self.bootstrap_charge_ms as u32 * self.pwm_hz / 1000) as u16
     }
 
     /// The off level of every gate-drive pin, and what the held pins are.
