@@ -269,6 +269,14 @@ impl History {
         if self.partial_n < self.block {
             return;
         }
+        if let Some(s) = self.sums.get_mut(self.len) {
+            *s = self.partial;
+        }
+        self.len += 1;
+        self.partial = 0.0;
+        self.partial_n = 0;
+        // Full: merge pairs now, so that the next block is filled to the
+        // new length (a block merged while half-filled would weigh half).
         if self.len == BLOCKS {
             for k in 0..BLOCKS / 2 {
                 self.sums[k] = self.sums[2 * k] + self.sums[2 * k + 1];
@@ -276,12 +284,6 @@ impl History {
             self.len = BLOCKS / 2;
             self.block *= 2;
         }
-        if let Some(s) = self.sums.get_mut(self.len) {
-            *s = self.partial;
-        }
-        self.len += 1;
-        self.partial = 0.0;
-        self.partial_n = 0;
     }
 
     /// The mean of the level's third quarter and of its fourth (by whole
@@ -298,5 +300,42 @@ impl History {
             s / ((b - a) as f64 * f64::from(self.block))
         };
         Some((mean(n - 2 * q, n - q), mean(n - q, n)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::History;
+
+    #[test]
+    fn history_quarters_of_a_constant_are_the_constant_at_every_length() {
+        let mut h = History::default();
+        for n in 1..5000 {
+            h.push(102.7);
+            if let Some((q3, q4)) = h.quarters() {
+                assert!(
+                    (q3 - 102.7).abs() < 1e-9 && (q4 - 102.7).abs() < 1e-9,
+                    "{n}: {q3} {q4}"
+                );
+            } else {
+                assert!(n < 8, "{n}");
+            }
+        }
+    }
+
+    #[test]
+    fn history_quarters_of_a_ramp_are_its_quarter_means() {
+        // w_j = j: the means over whole blocks of the third and fourth
+        // quarters, a quarter of the history apart.
+        let mut h = History::default();
+        for j in 0..3000 {
+            h.push(f64::from(j));
+        }
+        let (q3, q4) = h.quarters().unwrap();
+        assert!(q4 > q3 && q4 < 3000.0 && q3 > 1000.0, "{q3} {q4}");
+        // Blocks of 128 windows, 23 full (2944 windows): quarters of 5 blocks.
+        let mean = |a: u32, b: u32| f64::from(a + b - 1) / 2.0;
+        assert!((q4 - mean(18 * 128, 23 * 128)).abs() < 1e-9, "{q4}");
+        assert!((q3 - mean(13 * 128, 18 * 128)).abs() < 1e-9, "{q3}");
     }
 }
