@@ -268,39 +268,58 @@ impl SatModel {
         }
     }
 
-    /// The vector of magnitude `solve(c, |w|/scale)` along `w`.
+    /// The vector of magnitude `solve(c, |w|/scale)` along `w`, the solver
+    /// started at `start` (see [`Saturation::solve_from`]); also the start
+    /// for the next call.
     #[inline(always)]
-    fn along(&self, w: [f64; 2], scale: f64, c: f64) -> [f64; 2] {
+    fn along_from(&self, w: [f64; 2], scale: f64, c: f64, start: [f64; 2]) -> ([f64; 2], [f64; 2]) {
         let n = libm::sqrt(w[0] * w[0] + w[1] * w[1]);
         if !(n > 0.0) {
-            return [0.0, 0.0];
+            return ([0.0, 0.0], start);
         }
-        let x = self.curve.solve(self.l_m0, c, n * scale);
-        [w[0] * x / n, w[1] * x / n]
+        let (x, next) = self.curve.solve_from(self.l_m0, c, n * scale, start);
+        ([w[0] * x / n, w[1] * x / n], next)
     }
 
-    /// The magnetizing flux ψ_m of the state.
+    /// [`SatMachine::along_from`] from the cold start.
     #[inline(always)]
-    fn psi_m(&self, x: &Fluxes) -> [f64; 2] {
+    fn along(&self, w: [f64; 2], scale: f64, c: f64) -> [f64; 2] {
+        self.along_from(w, scale, c, [f64::NAN; 2]).0
+    }
+
+    /// The magnetizing flux ψ_m of the state, the solver started at
+    /// `start`; and the start for the next call.
+    #[inline(always)]
+    fn psi_m_from(&self, x: &Fluxes, start: [f64; 2]) -> ([f64; 2], [f64; 2]) {
         if self.l_ls == 0.0 {
-            x.psi_s
+            (x.psi_s, start)
         } else if self.l_lr == 0.0 {
-            x.psi_r
+            (x.psi_r, start)
         } else {
             let (a, b) = (1.0 / self.l_ls, 1.0 / self.l_lr);
             let w = [
                 a * x.psi_s[0] + b * x.psi_r[0],
                 a * x.psi_s[1] + b * x.psi_r[1],
             ];
-            self.along(w, 1.0, self.c_full)
+            self.along_from(w, 1.0, self.c_full, start)
         }
     }
 
+    /// The magnetizing flux ψ_m of the state.
     #[inline(always)]
-    fn currents(&self, x: &Fluxes) -> (Currents, [f64; 2]) {
-        let m = self.psi_m(x);
-        let i_m = self.i_m(m);
+    fn psi_m(&self, x: &Fluxes) -> [f64; 2] {
+        self.psi_m_from(x, [f64::NAN; 2]).0
+    }
+
+    /// The currents and ψ_m of the state (the solver started at `start`),
+    /// and the start for the next call.
+    #[inline(always)]
+    fn currents(&self, x: &Fluxes, start: [f64; 2]) -> (Currents, [f64; 2], [f64; 2]) {
+        let (m, next) = self.psi_m_from(x, start);
+        // i_m only where a leakage is zero (the T model's currents follow
+        // from the fluxes alone; the curve costs a power per call).
         let c = if self.l_ls == 0.0 {
+            let i_m = self.i_m(m);
             let i_r = [
                 (x.psi_r[0] - m[0]) / self.l_lr,
                 (x.psi_r[1] - m[1]) / self.l_lr,
@@ -310,6 +329,7 @@ impl SatModel {
                 i_r,
             }
         } else if self.l_lr == 0.0 {
+            let i_m = self.i_m(m);
             let i_s = [
                 (x.psi_s[0] - m[0]) / self.l_ls,
                 (x.psi_s[1] - m[1]) / self.l_ls,
@@ -330,7 +350,7 @@ impl SatModel {
                 ],
             }
         };
-        (c, m)
+        (c, m, next)
     }
 
     /// ψ_m with the stator open (i_s = 0) for the rotor flux ψ_r.
@@ -376,10 +396,21 @@ impl Machine {
     /// Stator and rotor currents of the fluxes `x`.
     #[inline(always)]
     pub fn currents(&self, x: &Fluxes) -> Currents {
+        self.currents_from(x, [f64::NAN; 2]).0
+    }
+
+    /// [`Machine::currents`] with the saturation's solver started where a
+    /// nearby state's call left it, e.g. the previous integration stage's
+    /// (`[NaN; 2]`: the cold start; see [`Saturation::solve_from`]); also
+    /// returns the start for the next call. The currents are the same to
+    /// within 10⁻¹⁶ of their size.
+    #[inline(always)]
+    pub fn currents_from(&self, x: &Fluxes, start: [f64; 2]) -> (Currents, [f64; 2]) {
         if let Some(sat) = &self.sat {
-            return sat.currents(x).0;
+            let (c, _, next) = sat.currents(x, start);
+            return (c, next);
         }
-        Currents {
+        let c = Currents {
             i_s: [
                 self.inv_det_l_r * x.psi_s[0] - self.inv_det_l_m * x.psi_r[0],
                 self.inv_det_l_r * x.psi_s[1] - self.inv_det_l_m * x.psi_r[1],
@@ -388,7 +419,8 @@ impl Machine {
                 self.inv_det_l_s * x.psi_r[0] - self.inv_det_l_m * x.psi_s[0],
                 self.inv_det_l_s * x.psi_r[1] - self.inv_det_l_m * x.psi_s[1],
             ],
-        }
+        };
+        (c, start)
     }
 
     /// Electromagnetic torque (2) (N·m).
@@ -420,7 +452,7 @@ impl Machine {
     /// Stored magnetic energy (3/4)(ψ_s·i_s + ψ_r·i_r) (J).
     pub fn magnetic_energy(&self, x: &Fluxes) -> f64 {
         if let Some(sat) = &self.sat {
-            let (i, m) = sat.currents(x);
+            let (i, m, _) = sat.currents(x, [f64::NAN; 2]);
             let n2 = |v: [f64; 2]| v[0] * v[0] + v[1] * v[1];
             return 0.75 * (sat.l_ls * n2(i.i_s) + sat.l_lr * n2(i.i_r))
                 + 1.5 * sat.curve.energy(sat.l_m0, libm::sqrt(n2(m)));

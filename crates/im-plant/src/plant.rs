@@ -224,6 +224,10 @@ pub struct Plant {
     t: f64,
     /// The unit αβ vector of a disconnected phase's axis, if one is open.
     open_axis: Option<[f64; 2]>,
+    /// Where the saturation's solver left off in the last integration
+    /// stage, the start for the next (`Machine::currents_from`). It changes
+    /// the solver's start, not its root.
+    psi_m_hint: [f64; 2],
 }
 
 /// The αβ axis of phase `k` (0, 1, 2 for a, b, c) in the amplitude-invariant
@@ -262,6 +266,7 @@ impl Plant {
             x,
             t: 0.0,
             open_axis: None,
+            psi_m_hint: [f64::NAN; 2],
         })
     }
 
@@ -354,7 +359,10 @@ impl Plant {
 
     /// Stator and rotor currents (A, αβ).
     pub fn currents(&self) -> Currents {
-        self.machine.currents(&self.fluxes())
+        // Started where the integration left off: near the root.
+        self.machine
+            .currents_from(&self.fluxes(), self.psi_m_hint)
+            .0
     }
 
     /// Phase currents a, b, c (A).
@@ -366,7 +374,7 @@ impl Plant {
     /// Electromagnetic torque (N·m).
     pub fn torque(&self) -> f64 {
         let f = self.fluxes();
-        self.machine.torque(&f, &self.machine.currents(&f))
+        self.machine.torque(&f, &self.currents())
     }
 
     /// Load torque at the present speed (N·m).
@@ -508,10 +516,11 @@ impl Plant {
 
     /// The right-hand side at (t, x).
     #[inline(always)]
-    fn rhs(&self, exc: &Excitation, t: f64, x: &StateVector) -> StateVector {
+    fn rhs(&mut self, exc: &Excitation, t: f64, x: &StateVector) -> StateVector {
         let m = &self.machine;
         let f = fluxes_of(x);
-        let mut i = m.currents(&f);
+        let (mut i, psi_m) = m.currents_from(&f, self.psi_m_hint);
+        self.psi_m_hint = psi_m;
         let omega = x[ix::OMEGA];
         let u_dc = x[ix::U_DC];
         let open = matches!(exc, Excitation::Open);

@@ -64,10 +64,16 @@ impl Saturation {
         psi * (1.0 + self.excess(psi)) / l_m0
     }
 
-    /// (β|ψ|)^S.
+    /// (β|ψ|)^S, as exp(S·ln(β|ψ|)): within a few ulp of `pow` and well
+    /// under half its cost (the plant evaluates it some hundred times per
+    /// PWM period on a saturated machine).
     #[inline(always)]
     fn excess(&self, psi: f64) -> f64 {
-        libm::pow(self.beta * libm::fabs(psi), self.s)
+        let y = self.beta * libm::fabs(psi);
+        if !(y > 0.0) {
+            return 0.0;
+        }
+        libm::exp(self.s * libm::log(y))
     }
 
     /// The energy ∫₀^ψ i_m dψ (J per unit of the 3/2 factor: multiply by
@@ -78,30 +84,59 @@ impl Saturation {
     }
 
     /// The flux magnitude x ≥ 0 with c·x + (βx)^S·x/L_m0 = r, for r ≥ 0 and
-    /// c ≥ 1/L_m0. Newton from above; converges monotonically.
+    /// c ≥ 1/L_m0, by Newton's method. The left side f is convex and
+    /// increasing, so from any start every iterate after the first lies at
+    /// or above the root and they decrease to it; the start is the linear
+    /// solution, or the fully saturated one where that is lower. The
+    /// iteration stops once a step is under 10⁻⁹ of x: the error after it is
+    /// at most (S/2)·(step/x)²·x (f''/2f' ≤ S/2x), under 2·10⁻¹⁷ of x.
     pub fn solve(&self, l_m0: f64, c: f64, r: f64) -> f64 {
+        self.solve_from(l_m0, c, r, [f64::NAN; 2]).0
+    }
+
+    /// [`Saturation::solve`] started at a point `(x₀, (βx₀)^S)` that an
+    /// earlier call returned (for a nearby `r`, e.g. the previous
+    /// integration stage's); NaN: the cold start. Returns the root and the
+    /// last point the curve was evaluated at, the start for the next call.
+    /// Near the root one step, and one evaluation of the curve, or none,
+    /// suffice, where the cold start takes four or five.
+    pub fn solve_from(&self, l_m0: f64, c: f64, r: f64, start: [f64; 2]) -> (f64, [f64; 2]) {
         if !(r > 0.0) {
-            return 0.0;
+            return (0.0, [f64::NAN; 2]);
         }
-        // Two upper bounds: the linear solution and the fully saturated one.
-        let x_lin = r / c;
-        let x_sat = libm::pow(
-            r * l_m0 / libm::pow(self.beta, self.s),
-            1.0 / (self.s + 1.0),
-        );
-        let mut x = if x_sat < x_lin { x_sat } else { x_lin };
         let inv_l = 1.0 / l_m0;
+        // A start above the linear solution r/c (itself above the root) is
+        // stale: from far above Newton closes only by S/(S + 1) per step.
+        let warm = start[0] > 0.0 && start[0] <= r / c && start[1] >= 0.0;
+        let (mut x, mut e) = if warm {
+            (start[0], start[1])
+        } else {
+            let x = r / c;
+            (x, self.excess(x))
+        };
+        if !warm && e > 1.0 {
+            // Deep in saturation: the saturated solution (βx)^S·x/L_m0 = r
+            // is the closer upper bound.
+            let x_sat =
+                libm::exp((libm::log(r * l_m0) - self.s * libm::log(self.beta)) / (self.s + 1.0));
+            if x_sat < x {
+                x = x_sat;
+                e = self.excess(x);
+            }
+        }
+        let mut last = [x, e];
         for _ in 0..60 {
-            let e = self.excess(x);
             let f = c * x + e * x * inv_l - r;
             let df = c + (self.s + 1.0) * e * inv_l;
             let step = f / df;
             x -= step;
-            if !(libm::fabs(step) > 1e-15 * x) {
+            if !(libm::fabs(step) > 1e-9 * x) {
                 break;
             }
+            e = self.excess(x);
+            last = [x, e];
         }
-        x
+        (x, last)
     }
 }
 
@@ -118,6 +153,27 @@ mod tests {
             let r = SAT.current(0.34, psi);
             let x = SAT.solve(0.34, 1.0 / 0.34, r);
             assert!((x - psi).abs() <= 1e-13 * psi.max(1e-3), "{psi}: {x}");
+        }
+    }
+
+    #[test]
+    fn the_solver_finds_the_root_from_any_start() {
+        // Warm starts near the root, far below it, stale above it, and the
+        // point an earlier call returned: the same root.
+        let (l0, c) = (0.34, 1.0 / 0.01 + 1.0 / 0.012 + 1.0 / 0.34);
+        for psi in [1e-4, 0.3, 0.9, 1.19, 1.5, 3.0] {
+            let r = c * psi + SAT.current(l0, psi) - psi / l0;
+            let cold = SAT.solve(l0, c, r);
+            for x0 in [psi * 0.999, psi * 1.001, 1e-3 * psi, 1e3 * psi, 1e-300] {
+                let e0 = (SAT.beta * x0).powf(SAT.s);
+                let (x, next) = SAT.solve_from(l0, c, r, [x0, e0]);
+                assert!(
+                    (x - cold).abs() <= 1e-14 * cold,
+                    "{psi} from {x0}: {x} vs {cold}"
+                );
+                let (again, _) = SAT.solve_from(l0, c, r, next);
+                assert!((again - cold).abs() <= 1e-14 * cold, "{psi}: {again}");
+            }
         }
     }
 
