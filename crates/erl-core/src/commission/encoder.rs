@@ -193,6 +193,8 @@ pub struct EncoderCheck {
     idle: u32,
     counts: i64,
     field_angle: f64,
+    /// The counts and the field's angle at the measurement's half.
+    half: Option<(i64, f64)>,
     result: Option<EncoderResult>,
 }
 
@@ -200,6 +202,12 @@ impl EncoderCheck {
     /// The plan this run was built from.
     pub(crate) fn plan(&self) -> EncoderCheckPlan {
         self.p
+    }
+
+    /// The speed the field (and the current vector) turns at now (rad/s,
+    /// electrical).
+    pub(crate) fn field_speed(&self) -> f32 {
+        self.omega
     }
 
     /// Starts with the field at rest on α.
@@ -222,6 +230,7 @@ impl EncoderCheck {
             sum_n: 0,
             counts: 0,
             field_angle: 0.0,
+            half: None,
             result: None,
         }
     }
@@ -271,11 +280,32 @@ impl EncoderCheck {
                 self.field_angle += f64::from(self.omega) * f64::from(s.t_s);
                 // Four field turns, at least one mechanical revolution.
                 let turns = 4.0f64.max(f64::from(s.n_p));
-                if self.field_angle >= turns * core::f64::consts::TAU {
-                    let measured = self.counts as f64 * core::f64::consts::TAU * f64::from(s.n_p)
-                        / self.field_angle;
-                    self.result = Some(self.verdict(measured)?);
-                    self.next(Phase::Stop);
+                let full = turns * core::f64::consts::TAU;
+                if self.half.is_none() && self.field_angle >= 0.5 * full {
+                    self.half = Some((self.counts, self.field_angle));
+                }
+                if self.field_angle >= full {
+                    let per_turn = |c: i64, a: f64| c as f64 * core::f64::consts::TAU / a;
+                    let measured = per_turn(self.counts, self.field_angle) * f64::from(s.n_p);
+                    // A heavy rotor on a slow field hunts about its speed,
+                    // and two windows can agree at a swing's turning point:
+                    // halves that disagree by more than a quarter of the
+                    // tolerance measure the swing, not the encoder (a
+                    // 922 kW rotor's read 2 % off). Measure again; the
+                    // stage's limit bounds the repeats.
+                    let (c1, a1) = self.half.unwrap_or((0, 0.0));
+                    let first = per_turn(c1, a1);
+                    let second = per_turn(self.counts - c1, self.field_angle - a1);
+                    let apart = (first - second).abs();
+                    if a1 > 0.0
+                        && !(apart
+                            <= 0.25 * f64::from(COUNTS_TOLERANCE) * first.abs().max(second.abs()))
+                    {
+                        self.restart_measure();
+                    } else {
+                        self.result = Some(self.verdict(measured)?);
+                        self.next(Phase::Stop);
+                    }
                 }
             }
             Phase::Stop => {
@@ -324,6 +354,17 @@ impl EncoderCheck {
         self.steps = 0;
         self.win_counts = 0;
         self.win_n = 0;
+    }
+
+    /// The measurement from its start: the counts, the field's angle and
+    /// the no-load flux's sums.
+    fn restart_measure(&mut self) {
+        self.counts = 0;
+        self.field_angle = 0.0;
+        self.half = None;
+        self.sum_vq = 0.0;
+        self.sum_id = 0.0;
+        self.sum_n = 0;
     }
 
     /// The rotor turns, the right way, in the settle phase.
