@@ -53,6 +53,18 @@ impl CommissionRun {
         }
     }
 
+    /// The speed the stage turns the current vector at (rad/s, electrical),
+    /// for the open-phase detector: the encoder stage's field; zero at
+    /// standstill, whose current lies along α (an open phase b or c shows
+    /// there in the levels' balance, `commission::standstill`).
+    #[inline(always)]
+    pub(super) fn field_speed(&self) -> f32 {
+        match self {
+            Self::Standstill(_) => 0.0,
+            Self::Encoder(r) => r.field_speed(),
+        }
+    }
+
     /// The same stage from its first period.
     pub(super) fn restarted(&self) -> Self {
         match self {

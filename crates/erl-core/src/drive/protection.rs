@@ -4,7 +4,7 @@
 use super::config::DriveConfig;
 use super::io::Measurements;
 use super::settings::{ComputationDelay, CurrentSensing, LoadCompensation, SpeedSource};
-use super::state::DriveState;
+use super::state::{DriveState, Mode};
 use crate::fault::{Channel, FaultKind, Phase, Trip};
 use crate::{math, sensing};
 
@@ -112,9 +112,17 @@ pub(super) fn sense(
         return Err(classify_overcurrent(i_abc, lim.i_phase_max));
     }
     if st.mode.is_powered() {
+        // The speed the current vector turns at: the flux model's frame, or
+        // a commissioning stage's own (the flux model does not run there,
+        // and its last ω_s is not the stage's: a stale ω_s gave a verdict
+        // after a fraction of a turn of the encoder stage's slow field).
+        let omega = match (&st.commission, st.mode) {
+            (Some(run), Mode::Commissioning) => run.field_speed(),
+            _ => st.flux.omega_s,
+        };
         st.phase_open.accumulate(
             abs_i,
-            math::abs(st.flux.omega_s) * cfg.t_s,
+            math::abs(omega) * cfg.t_s,
             cfg.phase_open_periods_max,
             lim.phase_open_current,
         )?;
