@@ -82,6 +82,11 @@ pub const LEVELS_MAX: usize = 10;
 /// voltage time constants, plus its trajectory, before it times out.
 pub const LEVEL_TIMEOUT_TIME_CONSTANTS: f32 = 40.0;
 
+/// A level after the first lasts at least this many of the first level's
+/// voltage time constants (its own, by the first moment, reads short when
+/// the step's fast transient carries most of the area).
+pub const LATER_LEVEL_TIME_CONSTANTS: f64 = 1.0;
+
 /// The shortest limit of a level after the first (s).
 pub const LEVEL_TIMEOUT_MIN: f32 = 2.0;
 
@@ -612,7 +617,8 @@ impl Standstill {
                 let steady = self.win.count >= 4
                     && (mv - prev).abs() < tol
                     && quiet
-                    && self.settle.n >= 8.0 * tau;
+                    && self.settle.n >= 8.0 * tau
+                    && self.settle.n >= LATER_LEVEL_TIME_CONSTANTS * f64::from(self.tau_1);
                 if steady {
                     // Steady: the level's values are the mean of the
                     // windows that follow (levels::FinalMean).
