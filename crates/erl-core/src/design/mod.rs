@@ -497,9 +497,12 @@ pub fn design_with(
     // The MRAS's reference model reads the commanded voltage: frozen where
     // the dead time's voltage is not small against the slip's reactive
     // power (a held position under load), docs/adaptation.md.
+    // Its gains follow the rotor's time constant (rules::mras_k_i).
     if let crate::adapt::RotorAdaptation::Mras(mras) = s.rotor_adaptation {
         s.rotor_adaptation = crate::adapt::RotorAdaptation::Mras(crate::adapt::MrasSettings {
             filtered_gate: true,
+            k_p: rules::MRAS_K_P,
+            k_i: rules::mras_k_i(params.l_r / params.r_r, t_s),
             ..mras.with_voltage_error(&params, v_dead)
         });
     }

@@ -335,3 +335,18 @@ pub const MAGNETIZING_BOOST_MAX: f32 = 2.5;
 pub fn magnetizing_boost(i_max: f32, i_sd: f32) -> f32 {
     math::max(1.0, math::min(MAGNETIZING_BOOST_MAX, i_max / i_sd))
 }
+
+/// The MRAS's proportional gain k_p (dimensionless): the shipped tuning's
+/// (k_i = 40 1/s on the paper's T_r = 92 ms).
+pub const MRAS_K_P: f32 = 3.7;
+
+/// The MRAS's integral gain (1/s) for the rotor time constant `tau_r` (s):
+/// k_p/τ_r, so the PI's zero sits on the rotor's lag and the adaptation's
+/// loop crosses over at its sensitivity times k_p/τ_r, a fixed fraction of
+/// the rotor's own rate (§11). A fixed 40 1/s made an 807 kW machine's
+/// estimate (τ_r = 0.4 s) oscillate under load with the flux 23 % low; at
+/// k_p/τ_r = 9 1/s it settles within 0.6 %. At most 0.05/T_s (the relative
+/// update's step, `MrasSettings::try_build`).
+pub fn mras_k_i(tau_r: f32, t_s: f32) -> f32 {
+    math::min(MRAS_K_P / tau_r, 0.05 / t_s)
+}

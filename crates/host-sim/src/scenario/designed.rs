@@ -196,11 +196,22 @@ pub(super) fn settings(
     out.calibration_samples = file.calibration_samples;
     out.magnetized_fraction = file.magnetized_fraction;
     // The file's adaptation, with the design's frequency floor for the
-    // board's dead time (erl_core::design).
+    // board's dead time and the design's gains for the rotor's time
+    // constant, unless the file gives gains other than the defaults
+    // (erl_core::design).
     out.rotor_adaptation = match (file.rotor_adaptation, designed.settings.rotor_adaptation) {
         (RotorAdaptation::Mras(f), RotorAdaptation::Mras(d)) => {
+            let default = MrasSettings::DEFAULT;
+            let own_gains = f.k_i != default.k_i || f.k_p != default.k_p;
+            let (k_i, k_p) = if own_gains {
+                (f.k_i, f.k_p)
+            } else {
+                (d.k_i, d.k_p)
+            };
             RotorAdaptation::Mras(MrasSettings {
                 omega_s_min: f.omega_s_min.max(d.omega_s_min),
+                k_i,
+                k_p,
                 ..f
             })
         }
