@@ -63,3 +63,36 @@ fn forty_generated_motors_commission_and_meet_the_bounds() {
         }
     }
 }
+
+/// Generated motors that once failed, each for a reason of its own, and
+/// pass now: seed 3's 10 (1.34 MW, 3.3 kV, τ_r 2.1 s: its first DC level
+/// never settled, the level history weighing a half-filled block) and 13
+/// (543 kW: a level stopped on that bias, L_M 34 % low); seed 1's 121
+/// (1.8 MW, 690 V, τ_r 2.9 s: levels above the first ended within one
+/// rotor time constant, R_R 38 % high, and the encoder stage tripped
+/// `PhaseOpen` on the flux model's stale frame speed); seed 3's 91 (922 kW:
+/// its rotor hunted on the encoder stage's slow field, the counts read 2 %
+/// off).
+#[test]
+fn motors_that_once_failed_commission_and_meet_the_bounds() {
+    for (seed, index) in [(3, 10), (3, 13), (1, 121), (3, 91)] {
+        let (m, b, tree) = sweep::scenario_of(seed, index);
+        let r = sweep::check(index, m, b, tree, &sweep::Bounds::DEFAULT);
+        assert_eq!(r.verdict, Verdict::Pass, "seed {seed} motor {index}");
+        assert!(
+            r.i_peak_ratio.0 <= 1.1,
+            "seed {seed} motor {index}: {:?}",
+            r.i_peak_ratio
+        );
+        // R_R and L_M within 3 % (they were 38 % and 34 % off).
+        for k in [2, 3] {
+            let e = r.errors[k].expect("identified");
+            assert!(
+                e.abs() <= 0.03,
+                "seed {seed} motor {index}: {} {:+.2} %",
+                sweep::ERROR_NAMES[k],
+                100.0 * e
+            );
+        }
+    }
+}
