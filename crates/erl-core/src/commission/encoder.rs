@@ -193,8 +193,9 @@ pub struct EncoderCheck {
     idle: u32,
     counts: i64,
     field_angle: f64,
-    /// The counts and the field's angle at the measurement's half.
-    half: Option<(i64, f64)>,
+    /// The counts and the field's angle at the measurement's half (an
+    /// angle of zero: not reached yet).
+    half: (i64, f64),
     result: Option<EncoderResult>,
 }
 
@@ -230,7 +231,7 @@ impl EncoderCheck {
             sum_n: 0,
             counts: 0,
             field_angle: 0.0,
-            half: None,
+            half: (0, 0.0),
             result: None,
         }
     }
@@ -281,26 +282,25 @@ impl EncoderCheck {
                 // Four field turns, at least one mechanical revolution.
                 let turns = 4.0f64.max(f64::from(s.n_p));
                 let full = turns * core::f64::consts::TAU;
-                if self.half.is_none() && self.field_angle >= 0.5 * full {
-                    self.half = Some((self.counts, self.field_angle));
+                if self.half.1 == 0.0 && self.field_angle >= 0.5 * full {
+                    self.half = (self.counts, self.field_angle);
                 }
                 if self.field_angle >= full {
-                    let per_turn = |c: i64, a: f64| c as f64 * core::f64::consts::TAU / a;
-                    let measured = per_turn(self.counts, self.field_angle) * f64::from(s.n_p);
+                    let measured = self.counts as f64 * core::f64::consts::TAU * f64::from(s.n_p)
+                        / self.field_angle;
                     // A heavy rotor on a slow field hunts about its speed,
                     // and two windows can agree at a swing's turning point:
-                    // halves that disagree by more than a quarter of the
-                    // tolerance measure the swing, not the encoder (a
-                    // 922 kW rotor's read 2 % off). Measure again; the
-                    // stage's limit bounds the repeats.
-                    let (c1, a1) = self.half.unwrap_or((0, 0.0));
-                    let first = per_turn(c1, a1);
-                    let second = per_turn(self.counts - c1, self.field_angle - a1);
-                    let apart = (first - second).abs();
-                    if a1 > 0.0
-                        && !(apart
-                            <= 0.25 * f64::from(COUNTS_TOLERANCE) * first.abs().max(second.abs()))
-                    {
+                    // halves whose rates c₁/a₁ and c₂/a₂ disagree by more
+                    // than a quarter of the tolerance measure the swing, not
+                    // the encoder (a 922 kW rotor's read 2 % off). Measure
+                    // again; the stage's limit bounds the repeats. (Cross
+                    // products in f32: a few 10⁴ counts, 10⁻⁷ relative.)
+                    let (c1, a1) = self.half;
+                    let x = c1 as f32 * (self.field_angle - a1) as f32;
+                    let y = (self.counts - c1) as f32 * a1 as f32;
+                    let apart = math::abs(x - y);
+                    let bound = 0.25 * COUNTS_TOLERANCE * math::max(math::abs(x), math::abs(y));
+                    if a1 > 0.0 && !(apart <= bound) {
                         self.restart_measure();
                     } else {
                         self.result = Some(self.verdict(measured)?);
@@ -361,7 +361,7 @@ impl EncoderCheck {
     fn restart_measure(&mut self) {
         self.counts = 0;
         self.field_angle = 0.0;
-        self.half = None;
+        self.half = (0, 0.0);
         self.sum_vq = 0.0;
         self.sum_id = 0.0;
         self.sum_n = 0;
