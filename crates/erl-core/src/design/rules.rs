@@ -345,7 +345,8 @@ pub const MRAS_K_P: f32 = 3.7;
 /// loop crosses over at its sensitivity times k_p/τ_r, a fixed fraction of
 /// the rotor's own rate (§11). A fixed 40 1/s made an 807 kW machine's
 /// estimate (τ_r = 0.4 s) oscillate under load with the flux 23 % low; at
-/// k_p/τ_r = 9 1/s it settles within 0.6 %. At most 0.05/T_s (the relative
+/// k_p/τ_r = 9 1/s the flux stays within 1.5 % and the estimate ends the
+/// loaded segment within 0.5 %. At most 0.05/T_s (the relative
 /// update's step, `MrasSettings::try_build`).
 pub fn mras_k_i(tau_r: f32, t_s: f32) -> f32 {
     math::min(MRAS_K_P / tau_r, 0.05 / t_s)
