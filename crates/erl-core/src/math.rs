@@ -177,7 +177,8 @@ pub fn exp(x: f32) -> f32 {
 /// normal number and the scaling needs no branches. NaN in, NaN out, by
 /// propagation (the clamp's comparison is false for NaN, and NaN times any
 /// scale is NaN), with no test of its own.
-#[inline(always)]
+#[cfg_attr(not(feature = "size"), inline(always))]
+#[cfg_attr(feature = "size", inline(never))]
 pub fn exp_neg(x: f32) -> f32 {
     let x = if x > 87.0 { 87.0 } else { x };
     // n = round(−x·log₂e) ∈ [−126, 0] by the rounding trick (see sin_cos).
@@ -280,7 +281,8 @@ fn sqrt_normal(x: f32) -> f32 {
 ///
 /// Exact for |x| < 3π (one subtraction of 2π); larger arguments take a
 /// rounding path. NaN in, NaN out.
-#[inline(always)]
+#[cfg_attr(not(feature = "size"), inline(always))]
+#[cfg_attr(feature = "size", inline(never))]
 pub fn wrap_pi(x: f32) -> f32 {
     if x >= PI {
         let y = x - TAU;

@@ -211,7 +211,8 @@ impl ReachingLaw {
     /// The switching term k/N(S)·sw(S): (9) with sw = sign for the constant
     /// law, (11) for the ERL, each with (36) when saturated. Its magnitude is
     /// at most k/δ₀, and it has the sign of S (0 at S = 0).
-    #[inline(always)]
+    #[cfg_attr(not(feature = "size"), inline(always))]
+    #[cfg_attr(feature = "size", inline(never))]
     pub fn term(&self, s: f32) -> f32 {
         let sw = self.switch(s);
         match self.form {

@@ -451,7 +451,11 @@ impl Sequence {
     }
 
     /// Applies what [`evaluate`](Self::evaluate) prepared: only drive
-    /// commands and a configuration swap.
+    /// commands and a configuration swap. Not inlined: the call copies the
+    /// action out of the state, so that the new state is written from that
+    /// copy and not moved within the old one (an overlapping copy that
+    /// would link `memmove`'s 1.5 kB into the image).
+    #[inline(never)]
     fn apply(
         &mut self,
         drive: &mut Drive,
