@@ -108,13 +108,15 @@ proptest! {
         prop_assert!((s as f64) * s_dot < 0.0, "S={s} dS/dt={s_dot}");
     }
 
-    /// Position surface (38) with e_θ = θ − θ* (37):
-    /// d²θ/dt² = −a dθ/dt + b i_sq − f₁ + d, |d| < b·k_θ.
+    /// Position surface (38) with e_θ = θ − θ* (37), with and without the
+    /// braking branch g(e) = sign(e)·√(2a_b(|e| − a_b/(2λ²))) beyond
+    /// a_b/λ²: d²θ/dt² = −a dθ/dt + b i_sq − f₁ + d, |d| < b·k_θ.
     #[test]
     fn position_surface_lyapunov_decreases(
         m in motor(),
         reaching in law(0.5f32..50.0),
         lambda in 0.5f32..100.0,
+        braking in prop_oneof![Just(0.0f32), 1.0f32..1e4],
         theta in -20.0f32..20.0,
         theta_ref in -20.0f32..20.0,
         omega in -150.0f32..150.0,
@@ -124,20 +126,29 @@ proptest! {
         rho in -0.95f32..0.95,
     ) {
         let mm = m.try_build().unwrap();
-        let settings = PositionSmcSettings { lambda, reaching, i_sq_max: f32::MAX };
+        let settings = PositionSmcSettings { lambda, braking, reaching, i_sq_max: f32::MAX };
         let c = settings.try_build(&mm).unwrap();
         let x = PositionInput { theta, omega, theta_ref, theta_ref_dot, theta_ref_ddot, f1, inv_psi: 1.0 / mm.params.psi_r_ref };
         let (i_sq, s) = c.law(&x);
-        // The surface is (38) with (37).
-        let s_def = lambda * (theta - theta_ref) + (omega - theta_ref_dot);
-        prop_assert!((s - s_def).abs() <= 1e-4 * (1.0 + s.abs()));
+        // The surface, from its definition in f64.
+        let (l, ab) = (lambda as f64, braking as f64);
+        let e = theta as f64 - theta_ref as f64;
+        let e_dot = omega as f64 - theta_ref_dot as f64;
+        let (g, slope) = if ab == 0.0 || e.abs() <= ab / (l * l) {
+            (l * e, l)
+        } else {
+            let g = (2.0 * ab * (e.abs() - ab / (2.0 * l * l))).sqrt();
+            (g.copysign(e), ab / g)
+        };
+        let s_def = g + e_dot;
+        prop_assert!((s as f64 - s_def).abs() <= 1e-4 * (1.0 + s_def.abs()), "S={s} from its definition {s_def}");
         prop_assume!(outside_layer(s, epsilon(&reaching)));
         let (a, b) = (mm.a as f64, mm.b as f64);
         let d = rho as f64 * b * reaching.k as f64;
-        let scale = f1.abs() as f64 + (lambda as f64 * omega as f64).abs() + (lambda as f64 * theta_ref_dot as f64).abs() + theta_ref_ddot.abs() as f64;
-        prop_assume!((1.0 - rho.abs() as f64) * b * reaching.k as f64 > 1e-6 * scale);
+        let scale = f1.abs() as f64 + (slope * omega as f64).abs() + (slope * theta_ref_dot as f64).abs() + theta_ref_ddot.abs() as f64 + (a * omega as f64).abs();
+        prop_assume!((1.0 - rho.abs() as f64) * b * reaching.k as f64 > 1e-5 * scale);
         let theta_ddot = -a * omega as f64 + b * i_sq as f64 - f1 as f64 + d;
-        let s_dot = lambda as f64 * (omega as f64 - theta_ref_dot as f64) + (theta_ddot - theta_ref_ddot as f64);
+        let s_dot = slope * e_dot + (theta_ddot - theta_ref_ddot as f64);
         prop_assert!((s as f64) * s_dot < 0.0, "S={s} dS/dt={s_dot}");
     }
 

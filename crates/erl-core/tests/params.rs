@@ -42,6 +42,7 @@ fn float_fields() -> Vec<(&'static str, Setter)> {
             s.speed.reaching.switching = Switching::Saturation { epsilon: v }
         }),
         ("position.lambda", |s, v| s.position.lambda = v),
+        ("position.braking", |s, v| s.position.braking = v),
         ("position.i_sq_max", |s, v| s.position.i_sq_max = v),
         ("position.reaching.k", |s, v| s.position.reaching.k = v),
         ("current_speed.reaching_d.k", |s, v| {
@@ -169,6 +170,7 @@ fn out_of_range_values_are_rejected_by_name() {
             0.0,
         ),
         ("position.lambda", |s, v| s.position.lambda = v, 0.0),
+        ("position.braking", |s, v| s.position.braking = v, -1.0),
         ("observer.bandwidth", |s, v| s.observer.bandwidth = v, 1e5),
         ("svm.duty_max", |s, v| s.svm.duty_max = v, 1.5),
         ("limits.u_dc_min", |s, v| s.limits.u_dc_min = v, 800.0),

@@ -137,6 +137,7 @@ params! {
     SpeedEpsilon = "speed.reaching.epsilon", "rad/s, 0 = sign": |s| epsilon(&s.speed.reaching.switching), |t, v| set_epsilon(&mut t.speed.reaching.switching, v);
     SpeedIsqMax = "speed.i_sq_max", "A": |s| s.speed.i_sq_max, |t, v| t.speed.i_sq_max = v;
     PositionLambda = "position.lambda", "1/s": |s| s.position.lambda, |t, v| t.position.lambda = v;
+    PositionBraking = "position.braking", "rad/s^2, 0 = linear": |s| s.position.braking, |t, v| t.position.braking = v;
     PositionK = "position.reaching.k", "A": |s| s.position.reaching.k, |t, v| t.position.reaching.k = v;
     PositionEpsilon = "position.reaching.epsilon", "rad/s, 0 = sign": |s| epsilon(&s.position.reaching.switching), |t, v| set_epsilon(&mut t.position.reaching.switching, v);
     CurrentKd = "current_speed.reaching_d.k", "V": |s| s.current_speed.reaching_d.k, |t, v| t.current_speed.reaching_d.k = v;

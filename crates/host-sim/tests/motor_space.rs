@@ -64,6 +64,29 @@ fn forty_generated_motors_commission_and_meet_the_bounds() {
     }
 }
 
+/// Eight-pole rotors whose position moves once ended short: seed 1's 258
+/// (62 kW, 690 V) and 713 (11 kW, 575 V), heavy against the torque left over
+/// the load. On the paper's linear surface their λ was 2.1–2.2 1/s and a
+/// 480° move ended 0.71–0.87° short after 3 s; the braking branch
+/// (`PositionSmcSettings::braking`) brings them within 0.05°.
+#[test]
+fn heavy_eight_pole_rotors_end_their_moves_on_target() {
+    for index in [258, 713] {
+        let (m, b, tree) = sweep::scenario_of(1, index);
+        let r = sweep::check(index, m, b, tree, &sweep::Bounds::DEFAULT);
+        assert_eq!(r.verdict, Verdict::Pass, "motor {index}");
+        let (over, err) = r.position.expect("position check ran");
+        assert!(
+            over <= 0.1f64.to_radians(),
+            "motor {index}: overshoot {over} rad"
+        );
+        assert!(
+            err <= 0.05f64.to_radians(),
+            "motor {index}: final error {err} rad"
+        );
+    }
+}
+
 /// Generated motors that once failed, each for a reason of its own, and
 /// pass now: seed 3's 10 (1.34 MW, 3.3 kV, τ_r 2.1 s: its first DC level
 /// never settled, the level history weighing a half-filled block) and 13

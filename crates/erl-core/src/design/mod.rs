@@ -456,8 +456,13 @@ pub fn design_with(
         reaching: outer_erl(beta, eps_omega),
         i_sq_max,
     };
+    let layer_rate = m.b * k_theta / eps_theta;
     s.position = PositionSmcSettings {
-        lambda: rules::LAMBDA_MARGIN * lambda_max,
+        lambda: math::max(
+            rules::LAMBDA_MARGIN * lambda_max,
+            rules::LAMBDA_LAYER_FRACTION * layer_rate,
+        ),
+        braking: rules::BRAKING_MARGIN * a_dec,
         reaching: outer_erl(k_theta, eps_theta),
         i_sq_max,
     };

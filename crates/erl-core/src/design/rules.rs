@@ -63,8 +63,20 @@ pub const BETA_LAYER_FRACTION: f32 = 0.005;
 /// Every layer holds at least this many RMS noises of its measurement: the
 /// speed estimate's (§6), the current sensor's (§4).
 pub const EPSILON_NOISE_RATIO: f32 = 10.0;
-/// λ as a fraction of the largest λ whose braking cannot overshoot (§7).
+/// λ as a fraction of the largest λ whose braking cannot overshoot on the
+/// linear surface alone (§7).
 pub const LAMBDA_MARGIN: f32 = 0.9;
+/// λ as a fraction of the position layer's rate b·k_θ/ε_θ, at which S_θ
+/// decays inside its layer: the error's decay on the surface stays twenty
+/// times slower than the surface's own, so the two do not add up to an
+/// overshoot, and the held position's torque ripple stays near the linear
+/// surface's (0.1 and 0.2 raised a 62 kW rotor's from 26 to 37 and 43 N·m
+/// RMS; 0.05 gives 33, §7).
+pub const LAMBDA_LAYER_FRACTION: f32 = 0.05;
+/// The braking branch's deceleration as a fraction of a_dec = (T_max −
+/// T_L)/J: the fifth left over is the switching term's room to correct a
+/// torque lower than the model's (§7).
+pub const BRAKING_MARGIN: f32 = 0.8;
 
 /// Pole pairs and rated slip from the supply frequency `f` (Hz) and the rated
 /// speed `rpm`: n_p = ⌊60 f / n⌋, the largest whose synchronous speed

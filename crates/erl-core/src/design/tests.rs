@@ -295,17 +295,25 @@ fn the_papers_motor_gives_the_shipped_digital_gains() {
         s.speed.i_sq_max
     );
     assert!(k(d_s) > 150.0 && k(d_s) < 250.0, "k {}", k(d_s));
-    assert!(s.position.lambda < 13.85, "lambda {}", s.position.lambda);
-    // With the paper's load as the duty, λ is the paper's within 10 %.
-    let duty = Duty {
-        load: 10.0 / d.rated.torque,
-        ..Duty::DEFAULT
-    };
-    let p = design_with(&MotorParams::PAPER, &Nameplate::PAPER, &Board::PAPER, &duty).unwrap();
+    // The braking branch takes four fifths of the deceleration left under
+    // the design load; λ is a twentieth of the position layer's rate (§7).
+    let a_dec = (d.t_max - d.t_load) / MotorParams::PAPER.j;
     assert!(
-        close(p.settings.position.lambda, 13.85, 0.1),
-        "{}",
-        p.settings.position.lambda
+        close(s.position.braking, 0.8 * a_dec, 1e-4),
+        "braking {} of a_dec {a_dec}",
+        s.position.braking
+    );
+    let eps = match s.position.reaching.switching {
+        crate::reaching::Switching::Saturation { epsilon } => epsilon,
+        crate::reaching::Switching::Sign => panic!("the design gives a layer"),
+    };
+    let m = s.motor.try_build().unwrap();
+    let rate = m.b * s.position.reaching.k / eps;
+    assert!(
+        close(s.position.lambda, rules::LAMBDA_LAYER_FRACTION * rate, 1e-4)
+            && s.position.lambda > d.lambda_max,
+        "lambda {} of the layer rate {rate}",
+        s.position.lambda
     );
 }
 
@@ -404,7 +412,9 @@ fn designs_build_for_motors_from_half_a_kilowatt_to_fifty() {
                 }
                 assert!(s.speed.i_sq_max > 0.0 && m.i_sd_ref < d.i_max);
                 assert!(s.speed.k_omega * board.t_s >= -0.2001);
-                assert!(s.position.lambda < d.lambda_max);
+                assert!(s.position.lambda >= 0.9 * d.lambda_max * 0.9999);
+                let a_dec = (d.t_max - d.t_load) / m.params.j;
+                assert!(s.position.braking > 0.0 && s.position.braking < a_dec);
                 assert!(d.t_max > d.t_load);
             }
         }

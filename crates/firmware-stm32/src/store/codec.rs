@@ -177,7 +177,7 @@ fn put_settings(w: &mut Put, s: &DriveSettings) {
     }
     w.f32(s.speed.k_omega);
     put_reaching(w, &s.speed.reaching);
-    w.f32s(&[s.speed.i_sq_max, s.position.lambda]);
+    w.f32s(&[s.speed.i_sq_max, s.position.lambda, s.position.braking]);
     put_reaching(w, &s.position.reaching);
     w.f32(s.position.i_sq_max);
     for c in [&s.current_speed, &s.current_position] {
@@ -351,6 +351,7 @@ fn take_settings(r: &mut Take) -> DriveSettings {
         },
         position: PositionSmcSettings {
             lambda: r.f32(),
+            braking: r.f32(),
             reaching: take_reaching(r),
             i_sq_max: r.f32(),
         },

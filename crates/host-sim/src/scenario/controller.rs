@@ -433,6 +433,9 @@ impl SpeedSection {
 pub struct PositionSection {
     /// λ (1/s).
     pub lambda: f32,
+    /// The braking branch's deceleration a_b (rad/s²); 0: the paper's
+    /// linear surface.
+    pub braking: f32,
     /// |i_sq*| limit (A).
     pub i_sq_max: f32,
     /// Reaching law, gain k_θ (A).
@@ -449,6 +452,7 @@ impl From<PositionSmcSettings> for PositionSection {
     fn from(s: PositionSmcSettings) -> Self {
         Self {
             lambda: s.lambda,
+            braking: s.braking,
             i_sq_max: s.i_sq_max,
             reaching: s.reaching.into(),
         }
@@ -459,6 +463,7 @@ impl PositionSection {
     fn settings(&self) -> PositionSmcSettings {
         PositionSmcSettings {
             lambda: self.lambda,
+            braking: self.braking,
             reaching: self.reaching.settings(),
             i_sq_max: self.i_sq_max,
         }
