@@ -16,12 +16,27 @@
 //! error obeys de/dt = (k_Ω − a)e, a first-order decay at |k_Ω| + a.
 //!
 //! # Limit and anti-windup
-//! i_sq* is limited to ±i_sq_max (7 A in the paper). While the limit is active
-//! (or the drive reports that the voltage is saturated) the integral z is held:
-//! otherwise z grows during every saturated speed step, S_Ω keeps the sign of
-//! the wound-up integral long after e_Ω has vanished, and the switching term
-//! pushes the wrong way. The paper does not limit (25); the limit and this
-//! hold are departures from it. The drive lowers the limit further while
+//! i_sq* is limited to ±i_sq_max (7 A in the paper). Integrating on while the
+//! limit is active (or the drive reports that the voltage is saturated), z
+//! would wind up during every saturated speed step and S_Ω keep the
+//! wound-up sign long after e_Ω has vanished. [`AntiWindup`] chooses the
+//! remedy:
+//! - `Hold` (`DriveSettings::paper` and `digital`): z is held. S_Ω = e_Ω − z
+//!   is then as far from the surface at the release as the error is, and the
+//!   reaching law brings it back: the paper's reaching phase, whose ERL the
+//!   comparison with conventional SMC measures.
+//! - `Track` (the designed drive): while i_sq* is limited z tracks the
+//!   error, z = e_Ω − S_f, S_f the sliding variable of the last unlimited
+//!   period, so that the limit is left on the surface where it was entered.
+//!   Held, the ERL's far-field rate β/δ₀ decelerated on past the reference
+//!   after the release: a 2.3 % overshoot on 1/6-rated steps under load,
+//!   1.0 % with tracking. Under voltage saturation alone z is held: at the
+//!   voltage limit saturation can come and go every other period, and
+//!   tracking in those periods undid the integral's work in between (a
+//!   6 kW motor settled 0.8 rad/s off its reference).
+//!
+//! The paper does not limit (25); the limit and both remedies are
+//! departures from it. The drive lowers the limit further while
 //! the field is weakened (crate::weakening) and reports it as `limited`.
 //!
 //! # b follows the flux
@@ -47,6 +62,20 @@ pub struct SpeedSmcSettings {
     pub reaching: ReachingLawSettings,
     /// Limit of the torque-current reference |i_sq*| (A).
     pub i_sq_max: f32,
+    /// What the integral of (17) does while the output is limited.
+    pub anti_windup: AntiWindup,
+}
+
+/// What the integral z of (17) does while i_sq* is limited or the voltage
+/// saturated (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum AntiWindup {
+    /// z is held: the paper's reaching phase follows the release.
+    Hold,
+    /// z = e_Ω − S_f: the release is on the surface it left.
+    Track,
 }
 
 impl SpeedSmcSettings {
@@ -56,6 +85,7 @@ impl SpeedSmcSettings {
         k_omega: -5000.0,
         reaching: ReachingLawSettings::erl(5.0, 0.01, 3.0, 2),
         i_sq_max: 7.0,
+        anti_windup: AntiWindup::Hold,
     };
 
     /// Validates and builds the controller for the motor model `motor`, run
@@ -71,6 +101,7 @@ impl SpeedSmcSettings {
             a: motor.a,
             inv_b_psi: motor.params.j / motor.torque_factor,
             k_int_t_s: (k_omega - motor.a) * t_s,
+            track: self.anti_windup == AntiWindup::Track,
         })
     }
 }
@@ -86,6 +117,8 @@ pub struct SpeedSmc {
     inv_b_psi: f32,
     /// (k_Ω − a)·T_s.
     k_int_t_s: f32,
+    /// [`AntiWindup::Track`].
+    track: bool,
 }
 
 /// State of the speed controller.
@@ -95,6 +128,10 @@ pub struct SpeedSmcState {
     pub z: f32,
     /// The last sliding variable S_Ω (rad/s).
     pub s: f32,
+    /// S_f: the sliding variable of the last period that was neither
+    /// limited nor voltage-saturated (rad/s), which z keeps while the
+    /// output is.
+    pub s_free: f32,
     /// True when the last output was limited.
     pub limited: bool,
 }
@@ -185,14 +222,23 @@ impl Controller for SpeedSmc {
         }
     }
 
-    /// Records S_Ω and advances the integral of (17), unless the output was
-    /// limited or the voltage saturated (the integral is held).
+    /// Records S_Ω and advances the integral of (17); while the output is
+    /// limited, z is held or tracks the error (z = e_Ω − S_f), as
+    /// [`AntiWindup`] says, and while the voltage saturates it is held.
     #[inline(always)]
     fn update(&self, st: &mut SpeedSmcState, x: &SpeedInput, r: &SpeedRealized) {
         st.s = r.out.s;
         st.limited = r.out.limited;
-        if !(r.out.limited || r.voltage_saturated) {
-            st.z += self.k_int_t_s * (x.omega - x.omega_ref);
+        let e = x.omega - x.omega_ref;
+        if r.out.limited && self.track {
+            st.z = e - st.s_free;
+        } else if r.out.limited || r.voltage_saturated {
+            // Held. Under voltage saturation always: it comes and goes from
+            // one period to the next at the voltage limit, and tracking in
+            // every other period undid the integral's work in between.
+        } else {
+            st.s_free = r.out.s;
+            st.z += self.k_int_t_s * e;
         }
     }
 }
@@ -237,6 +283,43 @@ mod tests {
         assert_eq!(c.i_sq_max(), 7.0);
         assert!(st.limited);
         assert_eq!(st.z, 0.0);
+    }
+
+    #[test]
+    fn tracking_leaves_the_limit_on_the_surface_it_left() {
+        let m = MotorParams::PAPER.try_build().unwrap();
+        let c = SpeedSmcSettings {
+            anti_windup: AntiWindup::Track,
+            ..SpeedSmcSettings::PAPER
+        }
+        .try_build(&m, 2e-4)
+        .unwrap();
+        let mut st = SpeedSmcState::default();
+        let x = SpeedInput {
+            omega: 0.0,
+            omega_ref: 100.0,
+            inv_psi: 1.0 / 0.99,
+            ..Default::default()
+        };
+        assert_eq!(step(&c, &mut st, &x, false), 7.0);
+        // z tracks the error: at the same error S is the last unlimited one
+        // (0), and it moves only by what the error moves in a period.
+        assert_eq!(st.z, -100.0);
+        assert_eq!(c.law(&st, &x).1, 0.0);
+        let x = SpeedInput { omega: 0.25, ..x };
+        assert_eq!(c.law(&st, &x).1, 0.25);
+        step(&c, &mut st, &x, false);
+        assert_eq!((st.z, c.law(&st, &x).1), (-99.75, 0.0));
+        // Voltage saturation alone holds it.
+        let mut st = SpeedSmcState {
+            z: 0.5,
+            s_free: 0.3,
+            ..Default::default()
+        };
+        let x = SpeedInput { omega: 99.999, ..x };
+        step(&c, &mut st, &x, true);
+        assert!(!st.limited);
+        assert_eq!(st.z, 0.5);
     }
 
     #[test]

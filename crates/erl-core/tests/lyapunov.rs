@@ -15,7 +15,7 @@ use erl_core::current::{CurrentInput, CurrentSmcSettings};
 use erl_core::motor::MotorParams;
 use erl_core::position::{PositionInput, PositionSmcSettings};
 use erl_core::reaching::{ReachingLaw, ReachingLawSettings, Shape, Switching};
-use erl_core::speed::{SpeedInput, SpeedSmcSettings, SpeedSmcState};
+use erl_core::speed::{AntiWindup, SpeedInput, SpeedSmcSettings, SpeedSmcState};
 use erl_core::transforms::Dq;
 use proptest::prelude::*;
 
@@ -88,7 +88,7 @@ proptest! {
         rho in -0.95f32..0.95,
     ) {
         let mm = m.try_build().unwrap();
-        let settings = SpeedSmcSettings { k_omega, reaching, i_sq_max: f32::MAX };
+        let settings = SpeedSmcSettings { k_omega, reaching, i_sq_max: f32::MAX, anti_windup: AntiWindup::Hold };
         let c = settings.try_build(&mm, 1e-4).unwrap();
         let st = SpeedSmcState { z, ..Default::default() };
         let x = SpeedInput { omega, omega_ref, omega_ref_dot, f1, inv_psi: 1.0 / mm.params.psi_r_ref };

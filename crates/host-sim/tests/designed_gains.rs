@@ -125,6 +125,31 @@ fn paper_motor_with_designed_gains_meets_the_position_square_bounds() {
     assert!(m.flux.max_error_pct.abs() < 2.0);
 }
 
+/// The designed drive's speed integral tracks the error while limited; a
+/// file's own `anti_windup` wins, and the paper's drive holds it.
+#[test]
+fn the_speed_anti_windup_is_designed_unless_the_file_gives_one() {
+    use erl_core::speed::AntiWindup;
+    let path = "scenarios/designed/krause-3hp-speed.toml";
+    let designed = Scenario::load(path, &[]).unwrap();
+    assert_eq!(designed.case.drive.speed.anti_windup, AntiWindup::Track);
+    let own = Scenario::load(
+        path,
+        &[("controller.speed.anti_windup".into(), "\"hold\"".into())],
+    )
+    .unwrap();
+    assert_eq!(own.case.drive.speed.anti_windup, AntiWindup::Hold);
+    let paper = Scenario::load("speed-steps", &[]).unwrap();
+    assert_eq!(paper.case.drive.speed.anti_windup, AntiWindup::Hold);
+    let Err(e) = Scenario::load(
+        "speed-steps",
+        &[("controller.speed.anti_windup".into(), "\"wind\"".into())],
+    ) else {
+        panic!("accepted");
+    };
+    assert_eq!(e.key, "controller.speed.anti_windup", "{e}");
+}
+
 /// The design's errors name the scenario key.
 #[test]
 fn design_errors_name_the_key() {

@@ -24,6 +24,7 @@ use crate::motor::MotorParams;
 use crate::observer::ObserverSettings;
 use crate::position::PositionSmcSettings;
 use crate::reaching::ReachingLawSettings;
+use crate::speed::AntiWindup;
 use crate::speed::SpeedSmcSettings;
 
 /// A motor's rating plate.
@@ -455,6 +456,7 @@ pub fn design_with(
         k_omega,
         reaching: outer_erl(beta, eps_omega),
         i_sq_max,
+        anti_windup: AntiWindup::Track,
     };
     let layer_rate = m.b * k_theta / eps_theta;
     s.position = PositionSmcSettings {

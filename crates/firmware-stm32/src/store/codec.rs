@@ -29,7 +29,7 @@ use erl_core::observer::ObserverSettings;
 use erl_core::pi::{CurrentPiSettings, SpeedPiSettings};
 use erl_core::position::PositionSmcSettings;
 use erl_core::reaching::{ReachingLawSettings, Shape, Switching};
-use erl_core::speed::SpeedSmcSettings;
+use erl_core::speed::{AntiWindup, SpeedSmcSettings};
 use erl_core::svm::SvmSettings;
 use erl_core::weakening::FieldWeakeningSettings;
 use erl_core::{
@@ -177,6 +177,10 @@ fn put_settings(w: &mut Put, s: &DriveSettings) {
     }
     w.f32(s.speed.k_omega);
     put_reaching(w, &s.speed.reaching);
+    w.u8(match s.speed.anti_windup {
+        AntiWindup::Hold => 0,
+        AntiWindup::Track => 1,
+    });
     w.f32s(&[s.speed.i_sq_max, s.position.lambda, s.position.braking]);
     put_reaching(w, &s.position.reaching);
     w.f32(s.position.i_sq_max);
@@ -347,6 +351,10 @@ fn take_settings(r: &mut Take) -> DriveSettings {
         speed: SpeedSmcSettings {
             k_omega: r.f32(),
             reaching: take_reaching(r),
+            anti_windup: match r.variant(2) {
+                0 => AntiWindup::Hold,
+                _ => AntiWindup::Track,
+            },
             i_sq_max: r.f32(),
         },
         position: PositionSmcSettings {
@@ -570,6 +578,8 @@ mod tests {
             time_constant: 27.0,
         };
         s.speed_lead = SpeedLead::Reversal;
+        s.speed.anti_windup = AntiWindup::Track;
+        s.position.braking = 29.0;
         round_trip(&s, Some(&Nameplate::PAPER));
         s.speed_law = SpeedLaw::SlidingMode;
         s.current_law = CurrentLaw::SlidingMode;
@@ -582,6 +592,7 @@ mod tests {
         s.reference_derivative = ReferenceDerivative::Off;
         s.current_disturbance = CurrentDisturbance::Off;
         s.speed_lead = SpeedLead::Off;
+        s.speed.anti_windup = AntiWindup::Hold;
         round_trip(&s, None);
         s.load = LoadCompensation::None;
         s.sensing = CurrentSensing::ThreePhase;

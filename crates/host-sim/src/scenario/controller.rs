@@ -22,7 +22,7 @@ use erl_core::observer::ObserverSettings;
 use erl_core::pi::{CurrentPiSettings, SpeedPiSettings};
 use erl_core::position::PositionSmcSettings;
 use erl_core::reaching::{ReachingLawSettings, Shape, Switching};
-use erl_core::speed::SpeedSmcSettings;
+use erl_core::speed::{AntiWindup, SpeedSmcSettings};
 use erl_core::svm::SvmSettings;
 use erl_core::{CurrentLaw, DriveSettings, InverterCompensation, LoadCompensation, SpeedLaw};
 use serde::Deserialize;
@@ -399,6 +399,9 @@ pub struct SpeedSection {
     pub i_sq_max: f32,
     /// Reaching law, gain β (rad/s²).
     pub reaching: ReachingSection,
+    /// The integral while limited, `"hold"` or `"track"`; absent: hold, or
+    /// the designed one (track) with `gains = "designed"`.
+    pub anti_windup: Option<AntiWindup>,
 }
 
 impl Default for SpeedSection {
@@ -413,6 +416,7 @@ impl From<SpeedSmcSettings> for SpeedSection {
             k_omega: s.k_omega,
             i_sq_max: s.i_sq_max,
             reaching: s.reaching.into(),
+            anti_windup: None,
         }
     }
 }
@@ -423,6 +427,7 @@ impl SpeedSection {
             k_omega: self.k_omega,
             reaching: self.reaching.settings(),
             i_sq_max: self.i_sq_max,
+            anti_windup: self.anti_windup.unwrap_or(PAPER.speed.anti_windup),
         }
     }
 }

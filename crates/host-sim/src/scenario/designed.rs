@@ -185,6 +185,18 @@ pub(super) fn settings(
         err(source, key, e.to_string())
     })?;
     let mut out = designed.settings;
+    if std::env::var("DBG").is_ok() {
+        eprintln!(
+            "DBG k_omega {} beta {} sw {:?} obs {:?} isq {} sigma_omega {} t_max {} ",
+            out.speed.k_omega,
+            out.speed.reaching.k,
+            out.speed.reaching.switching,
+            out.observer,
+            out.speed.i_sq_max,
+            designed.sigma_omega,
+            designed.t_max
+        );
+    }
     // The file's laws and the keys the design leaves alone.
     out.speed_law = file.speed_law;
     out.current_law = file.current_law;
@@ -220,6 +232,9 @@ pub(super) fn settings(
     out.field_weakening = file.field_weakening;
     if c.speed_lead.is_some() {
         out.speed_lead = file.speed_lead;
+    }
+    if c.speed.anti_windup.is_some() {
+        out.speed.anti_windup = file.speed.anti_windup;
     }
     if c.magnetizing_boost.is_some() {
         out.magnetizing_boost = file.magnetizing_boost;
