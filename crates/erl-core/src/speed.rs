@@ -30,7 +30,7 @@
 //!   period, so that the limit is left on the surface where it was entered.
 //!   Held, the ERL's far-field rate β/δ₀ decelerated on past the reference
 //!   after the release: a 2.3 % overshoot on 1/6-rated steps under load,
-//!   1.0 % with tracking. Under voltage saturation alone z is held: at the
+//!   0.7–1.1 % with tracking. Under voltage saturation alone z is held: at the
 //!   voltage limit saturation can come and go every other period, and
 //!   tracking in those periods undid the integral's work in between (a
 //!   6 kW motor settled 0.8 rad/s off its reference).
@@ -263,6 +263,16 @@ mod tests {
         out.i_sq_ref
     }
 
+    /// At rest with 100 rad/s asked: far outside the limit.
+    fn far_below() -> SpeedInput {
+        SpeedInput {
+            omega: 0.0,
+            omega_ref: 100.0,
+            inv_psi: 1.0 / 0.99,
+            ..Default::default()
+        }
+    }
+
     fn smc() -> SpeedSmc {
         let m = MotorParams::PAPER.try_build().unwrap();
         SpeedSmcSettings::PAPER.try_build(&m, 2e-4).unwrap()
@@ -272,12 +282,7 @@ mod tests {
     fn a_large_error_saturates_and_holds_the_integral() {
         let c = smc();
         let mut st = SpeedSmcState::default();
-        let x = SpeedInput {
-            omega: 0.0,
-            omega_ref: 100.0,
-            inv_psi: 1.0 / 0.99,
-            ..Default::default()
-        };
+        let x = far_below();
         let i = step(&c, &mut st, &x, false);
         assert_eq!(i, 7.0);
         assert_eq!(c.i_sq_max(), 7.0);
@@ -295,12 +300,7 @@ mod tests {
         .try_build(&m, 2e-4)
         .unwrap();
         let mut st = SpeedSmcState::default();
-        let x = SpeedInput {
-            omega: 0.0,
-            omega_ref: 100.0,
-            inv_psi: 1.0 / 0.99,
-            ..Default::default()
-        };
+        let x = far_below();
         assert_eq!(step(&c, &mut st, &x, false), 7.0);
         // z tracks the error: at the same error S is the last unlimited one
         // (0), and it moves only by what the error moves in a period.

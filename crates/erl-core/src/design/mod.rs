@@ -24,8 +24,7 @@ use crate::motor::MotorParams;
 use crate::observer::ObserverSettings;
 use crate::position::PositionSmcSettings;
 use crate::reaching::ReachingLawSettings;
-use crate::speed::AntiWindup;
-use crate::speed::SpeedSmcSettings;
+use crate::speed::{AntiWindup, SpeedSmcSettings};
 
 /// A motor's rating plate.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -413,7 +413,7 @@ fn designs_build_for_motors_from_half_a_kilowatt_to_fifty() {
                 assert!(s.speed.i_sq_max > 0.0 && m.i_sd_ref < d.i_max);
                 assert_eq!(s.speed.anti_windup, crate::speed::AntiWindup::Track);
                 assert!(s.speed.k_omega * board.t_s >= -0.2001);
-                assert!(s.position.lambda >= 0.9 * d.lambda_max * 0.9999);
+                assert!(s.position.lambda >= rules::LAMBDA_MARGIN * d.lambda_max * 0.9999);
                 let a_dec = (d.t_max - d.t_load) / m.params.j;
                 assert!(s.position.braking > 0.0 && s.position.braking < a_dec);
                 assert!(d.t_max > d.t_load);
