@@ -101,6 +101,27 @@ fn bad_time_series_are_named_by_index() {
 }
 
 #[test]
+fn a_speed_reference_the_drive_would_refuse_is_named() {
+    // speed-steps' drive limits Ω to 200 rad/s (controller.limits.omega_max).
+    let (k, reason) = error_of(
+        "speed-steps",
+        "reference.steps",
+        "[[0.0, 0.0], [0.5, 100.0], [1.0, -297.0]]",
+    );
+    assert_eq!(k, "reference.steps[2][1]");
+    assert!(reason.contains("omega_max = 200"), "{reason}");
+    // At the limit is refused too (the drive refuses |Ω*| >= omega_max) ...
+    let (k, _) = error_of("speed-steps", "reference.steps", "[[0.0, 200.0]]");
+    assert_eq!(k, "reference.steps[0][1]");
+    // ... and just under it runs.
+    Scenario::load(
+        "speed-steps",
+        &[("reference.steps".into(), "[[0.0, 199.9]]".into())],
+    )
+    .expect("199.9 rad/s is inside the limit");
+}
+
+#[test]
 fn a_missing_file_says_what_exists() {
     let e = Scenario::load("no-such-scenario", &[]).unwrap_err();
     assert!(e.reason.contains("speed-steps"), "{e}");

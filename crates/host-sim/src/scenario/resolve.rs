@@ -66,6 +66,9 @@ pub(super) fn resolve(
     if let Some(id) = &f.board {
         apply_board(source, id, f, &mut case)?;
     }
+    if f.kind == super::schema::Kind::Drive && case.mode == ControlMode::Speed {
+        validate::speed_reference(source, &f.reference.steps, case.drive.limits.omega_max)?;
+    }
     let (outer, cur) = match f.reference.kind {
         ReferenceKind::Speed => (c.speed.reaching, c.current_speed),
         ReferenceKind::Position => (c.position.reaching, c.current_position),

@@ -147,6 +147,30 @@ pub(super) fn run(source: &str, file: &ScenarioFile) -> Result<(), ScenarioError
     Ok(())
 }
 
+/// A speed reference the drive would refuse (|Ω*| at or above
+/// `controller.limits.omega_max`, after any board) is an error naming the
+/// step: the drive keeps its last reference on a refusal, so the run would
+/// not be the one the file asks.
+pub(super) fn speed_reference(
+    source: &str,
+    steps: &[[f64; 2]],
+    omega_max: f32,
+) -> Result<(), ScenarioError> {
+    for (k, [_, w]) in steps.iter().enumerate() {
+        if w.abs() >= f64::from(omega_max) {
+            return Err(err(
+                source,
+                format!("reference.steps[{k}][1]"),
+                format!(
+                    "{w} rad/s: the drive refuses speeds at or above \
+                     controller.limits.omega_max = {omega_max} rad/s"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn steps(source: &str, key: &str, steps: &[[f64; 2]], duration: f64) -> Result<(), ScenarioError> {
     if steps.is_empty() {
         return Err(err(source, key, "needs at least one [t, value] step"));
