@@ -123,6 +123,11 @@ enum Cmd {
         /// without running them.
         #[arg(long)]
         list: bool,
+        /// The runs after commissioning: `commission` (the speed steps and
+        /// the position square wave) or `all` (and the rotor warming at 1/3
+        /// and 2/3 rated speed, the cold start and the field weakening).
+        #[arg(long, value_enum, default_value = "all")]
+        checks: host_sim::motorspace::sweep::Checks,
     },
     /// Run a parameter grid or a Monte Carlo sweep in parallel.
     Sweep {
@@ -293,6 +298,7 @@ fn real_main() -> Result<(), Failure> {
             threads,
             write_scenario,
             list,
+            checks,
         } => {
             use host_sim::motorspace::sweep as ms;
             if list {
@@ -322,6 +328,7 @@ fn real_main() -> Result<(), Failure> {
                 first,
                 out: Some(dir.clone()),
                 progress: true,
+                checks,
             });
             let table = ms::table(&results);
             print!("{table}");

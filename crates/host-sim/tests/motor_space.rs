@@ -18,6 +18,7 @@ fn forty_generated_motors_commission_and_meet_the_bounds() {
         first: 0,
         out: Some(out.clone()),
         progress: false,
+        checks: sweep::Checks::Commission,
     });
     eprintln!("{}", sweep::table(&results));
     assert_eq!(results.len(), 40);
@@ -73,7 +74,14 @@ fn forty_generated_motors_commission_and_meet_the_bounds() {
 fn heavy_eight_pole_rotors_end_their_moves_on_target() {
     for index in [258, 713] {
         let (m, b, tree) = sweep::scenario_of(1, index);
-        let r = sweep::check(index, m, b, tree, &sweep::Bounds::DEFAULT);
+        let r = sweep::check(
+            index,
+            m,
+            b,
+            tree,
+            &sweep::Bounds::DEFAULT,
+            sweep::Checks::Commission,
+        );
         assert_eq!(r.verdict, Verdict::Pass, "motor {index}");
         let (over, err) = r.position.expect("position check ran");
         assert!(
@@ -100,7 +108,14 @@ fn heavy_eight_pole_rotors_end_their_moves_on_target() {
 fn motors_that_once_failed_commission_and_meet_the_bounds() {
     for (seed, index) in [(3, 10), (3, 13), (1, 121), (3, 91)] {
         let (m, b, tree) = sweep::scenario_of(seed, index);
-        let r = sweep::check(index, m, b, tree, &sweep::Bounds::DEFAULT);
+        let r = sweep::check(
+            index,
+            m,
+            b,
+            tree,
+            &sweep::Bounds::DEFAULT,
+            sweep::Checks::Commission,
+        );
         assert_eq!(r.verdict, Verdict::Pass, "seed {seed} motor {index}");
         assert!(
             r.i_peak_ratio.0 <= 1.1,

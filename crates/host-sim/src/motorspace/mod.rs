@@ -32,6 +32,7 @@
 //! again; the count of such redraws is reported.
 
 pub mod board;
+pub mod duties;
 pub mod sweep;
 
 use im_plant::Rng;

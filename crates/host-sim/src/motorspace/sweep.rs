@@ -7,8 +7,10 @@
 //! against the test current I_max; then the written drive on the speed
 //! steps (+2/3, +1/2, −2/3 rated speed, 2/3 rated torque) and on the ±240°
 //! square wave under the same load, against the bounds of [`Bounds`].
-//! A motor that fails anything is written out as its commission scenario,
-//! which `host-sim commission` reproduces alone.
+//! With [`Checks::All`] the drive also runs the adaptation and weakening
+//! duties of [`super::duties`]. A motor that fails anything is written out
+//! as its commission scenario, which `host-sim commission` reproduces
+//! alone, with each check run beside it.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -17,6 +19,7 @@ use erl_core::commission::Stage;
 use rayon::prelude::*;
 
 use super::board::{self, BoardSpec};
+use super::duties::{self, DutyFigures};
 use super::{Motor, motor};
 use crate::commission::{self, report::Report};
 use crate::metrics::{self, Metrics};
@@ -50,6 +53,15 @@ impl Bounds {
         position_overshoot: core::f64::consts::PI / 180.0,
         position_error: 0.5 * core::f64::consts::PI / 180.0,
     };
+}
+
+/// Which runs follow commissioning.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Checks {
+    /// The speed steps and the position square wave.
+    Commission,
+    /// Those, and the warming, cold-start and weakening duties.
+    All,
 }
 
 /// How a motor came out.
@@ -91,6 +103,8 @@ pub struct MotorResult {
     pub speed: Option<(f64, f64, f64)>,
     /// Position check: worst overshoot and final error (rad).
     pub position: Option<(f64, f64)>,
+    /// The duties' figures (with [`Checks::All`], once commissioned).
+    pub duties: Option<DutyFigures>,
     /// The checks' scenarios (the written drive, and the position square
     /// wave on it), once commissioned.
     pub checks: Option<(toml::Table, toml::Table)>,
@@ -162,6 +176,7 @@ pub fn check(
     b: BoardSpec,
     tree: toml::Table,
     bounds: &Bounds,
+    checks: Checks,
 ) -> MotorResult {
     let mut res = MotorResult {
         index,
@@ -175,6 +190,7 @@ pub fn check(
         errors: [None; 5],
         speed: None,
         position: None,
+        duties: None,
         checks: None,
     };
     let name = tree
@@ -273,6 +289,11 @@ pub fn check(
             }
         }
     }
+    if checks == Checks::All {
+        let (figures, failed) = duties::check(&res.checks.as_ref().expect("set above").0, &m);
+        res.duties = Some(figures);
+        failures.extend(failed);
+    }
     if !failures.is_empty() {
         res.verdict = Verdict::Failed(failures.join("; "));
     }
@@ -292,6 +313,8 @@ pub struct SweepOptions {
     pub out: Option<PathBuf>,
     /// Show a progress bar.
     pub progress: bool,
+    /// The runs after commissioning.
+    pub checks: Checks,
 }
 
 /// Runs the sweep.
@@ -313,7 +336,7 @@ pub fn run(opts: &SweepOptions) -> Vec<MotorResult> {
         .into_par_iter()
         .map(|i| {
             let (m, b, tree) = scenario_of(opts.seed, i);
-            let r = check(i, m, b, tree.clone(), &Bounds::DEFAULT);
+            let r = check(i, m, b, tree.clone(), &Bounds::DEFAULT, opts.checks);
             if r.verdict != Verdict::Pass {
                 let n = failed.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if let Some(dir) = &opts.out {
@@ -357,7 +380,11 @@ pub fn write_failure(dir: &Path, r: &MotorResult, tree: &toml::Table) -> Result<
     );
     std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))?;
     if let Some((drive, position)) = &r.checks {
-        for (suffix, t) in [("drive", drive), ("position", position)] {
+        let mut runs = vec![("drive", drive.clone()), ("position", position.clone())];
+        if r.duties.is_some() {
+            runs.extend(duties::trees(drive, &r.motor));
+        }
+        for (suffix, t) in &runs {
             let q = d.join(format!("{name}-{suffix}.toml"));
             let text = format!(
                 "# The {suffix} check of {name} with its commissioned drive: host-sim run {}\n{}",
@@ -501,6 +528,9 @@ pub fn table(results: &[MotorResult]) -> String {
             by_tau.last().map(|p| p.0).unwrap_or(0.0)
         );
     }
+    if results.iter().any(|r| r.duties.is_some()) {
+        out += &duty_table(results, &decades);
+    }
     let bad: Vec<&MotorResult> = results
         .iter()
         .filter(|r| r.verdict != Verdict::Pass)
@@ -524,13 +554,57 @@ pub fn table(results: &[MotorResult]) -> String {
     out
 }
 
+/// The duties' worst figures per power decade: the flux in the warming and
+/// cold-start runs, the weakened speed's error and the phase current.
+fn duty_table(results: &[MotorResult], decades: &[&str]) -> String {
+    let mut out = String::from(
+        "\nadaptation and weakening duties (worst per power decade; bounds: flux ±3 %, \
+         held 1 %, current 1.1 × the continuous limit):\n\n\
+         | power | motors run | pass | warming 1/3 flux | warming 2/3 flux | cold flux | weakened held | weakened current |\n\
+         |---|---|---|---|---|---|---|---|\n",
+    );
+    let worst = |v: &mut dyn Iterator<Item = Option<f64>>| {
+        v.flatten()
+            .fold(None, |a: Option<f64>, x| Some(a.map_or(x, |a| a.max(x))))
+    };
+    let cell = |x: Option<f64>, scale: f64, unit: &str| {
+        x.map(|x| format!("{:.2}{unit}", scale * x))
+            .unwrap_or_else(|| "–".into())
+    };
+    for d in decades {
+        let rows: Vec<&MotorResult> = results
+            .iter()
+            .filter(|r| decade(r.motor.plate.power) == *d)
+            .filter(|r| r.duties.is_some())
+            .collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let pass = rows.iter().filter(|r| r.verdict == Verdict::Pass).count();
+        let f = |g: &dyn Fn(&DutyFigures) -> Option<f64>| {
+            worst(&mut rows.iter().map(|r| r.duties.as_ref().and_then(g)))
+        };
+        out += &format!(
+            "| {d} | {} | {pass} | {} | {} | {} | {} | {} |\n",
+            rows.len(),
+            cell(f(&|x| x.warming[0]), 1.0, " %"),
+            cell(f(&|x| x.warming[1]), 1.0, " %"),
+            cell(f(&|x| x.cold), 1.0, " %"),
+            cell(f(&|x| x.weakening.map(|w| w.0)), 100.0, " %"),
+            cell(f(&|x| x.weakening.map(|w| w.1)), 1.0, " ×"),
+        );
+    }
+    out
+}
+
 /// One row per motor: the rating, τ_r, J, the verdict, the duration, the
 /// current peak, the identification errors and the checks' figures.
 pub fn csv(results: &[MotorResult]) -> String {
     let mut out = String::from(
         "index,power_w,voltage_v,frequency_hz,poles,current_a,speed_rpm,tau_r_s,j_kgm2,verdict,\
          seconds,i_peak_ratio,i_peak_stage,e_r_s,e_l_sigma,e_r_r,e_l_m,e_j,\
-         speed_overshoot,speed_sse,flux_pct,pos_overshoot_rad,pos_error_rad,reason\n",
+         speed_overshoot,speed_sse,flux_pct,pos_overshoot_rad,pos_error_rad,\
+         warming_33_flux_pct,warming_67_flux_pct,cold_flux_pct,weakened_held,weakened_i_ratio,reason\n",
     );
     let opt = |x: Option<f64>| x.map(|v| format!("{v:.6}")).unwrap_or_default();
     for r in results {
@@ -541,8 +615,9 @@ pub fn csv(results: &[MotorResult]) -> String {
             Verdict::Stopped(e) => ("stopped", e.clone()),
             Verdict::Failed(e) => ("failed", e.clone()),
         };
+        let d = r.duties.as_ref();
         out += &format!(
-            "{},{:.1},{},{},{},{},{},{:.4},{:.6e},{},{:.2},{:.4},{},{},{},{},{},{},{},{},{},{},{},\"{}\"\n",
+            "{},{:.1},{},{},{},{},{},{:.4},{:.6e},{},{:.2},{:.4},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"\n",
             r.index,
             p.power,
             p.voltage,
@@ -566,6 +641,11 @@ pub fn csv(results: &[MotorResult]) -> String {
             opt(r.speed.map(|s| s.2)),
             opt(r.position.map(|s| s.0)),
             opt(r.position.map(|s| s.1)),
+            opt(d.and_then(|d| d.warming[0])),
+            opt(d.and_then(|d| d.warming[1])),
+            opt(d.and_then(|d| d.cold)),
+            opt(d.and_then(|d| d.weakening.map(|w| w.0))),
+            opt(d.and_then(|d| d.weakening.map(|w| w.1))),
             reason.replace('"', "'")
         );
     }

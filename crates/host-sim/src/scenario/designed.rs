@@ -185,18 +185,6 @@ pub(super) fn settings(
         err(source, key, e.to_string())
     })?;
     let mut out = designed.settings;
-    if std::env::var("DBG").is_ok() {
-        eprintln!(
-            "DBG k_omega {} beta {} sw {:?} obs {:?} isq {} sigma_omega {} t_max {} ",
-            out.speed.k_omega,
-            out.speed.reaching.k,
-            out.speed.reaching.switching,
-            out.observer,
-            out.speed.i_sq_max,
-            designed.sigma_omega,
-            designed.t_max
-        );
-    }
     // The file's laws and the keys the design leaves alone.
     out.speed_law = file.speed_law;
     out.current_law = file.current_law;
