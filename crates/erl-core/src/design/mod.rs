@@ -25,6 +25,7 @@ use crate::observer::ObserverSettings;
 use crate::position::PositionSmcSettings;
 use crate::reaching::ReachingLawSettings;
 use crate::speed::{AntiWindup, SpeedSmcSettings};
+use crate::weakening::FieldWeakeningSettings;
 
 /// A motor's rating plate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -502,15 +503,34 @@ pub fn design_with(
     s.speed_lead = crate::drive::SpeedLead::Reversal;
     // The MRAS's reference model reads the commanded voltage: frozen where
     // the dead time's voltage is not small against the slip's reactive
-    // power (a held position under load), docs/adaptation.md.
-    // Its gains follow the rotor's time constant (rules::mras_k_i).
+    // power (a held position under load),
+    // docs/adaptation.md. Its gains follow the rotor's time constant
+    // (rules::mras_k_i), its current floor the rated d-current.
     if let crate::adapt::RotorAdaptation::Mras(mras) = s.rotor_adaptation {
         s.rotor_adaptation = crate::adapt::RotorAdaptation::Mras(crate::adapt::MrasSettings {
             filtered_gate: true,
             k_p: rules::MRAS_K_P,
             k_i: rules::mras_k_i(params.l_r / params.r_r, t_s),
+            i_sq_min: rules::MRAS_RHO_MIN * i_sd,
             ..mras.with_voltage_error(&params, v_dead)
         });
+    }
+    // The weakener's loop closes through the rotor flux: its crossover
+    // follows the rotor (rules::weakening_bandwidth).
+    if let FieldWeakeningSettings::VoltageFeedback {
+        reserve,
+        filter_tau,
+        i_sd_min,
+        ..
+    } = s.field_weakening
+    {
+        s.field_weakening = FieldWeakeningSettings::VoltageFeedback {
+            reserve,
+            bandwidth: rules::weakening_bandwidth(params.l_r / params.r_r),
+            filter_tau,
+            rate: rules::weakening_rate(i_sd),
+            i_sd_min,
+        };
     }
     s.current_disturbance = crate::drive::CurrentDisturbance::DAxis {
         time_constant: rules::d_disturbance_time_constant(t_s),

@@ -352,6 +352,37 @@ pub fn magnetizing_boost(i_max: f32, i_sd: f32) -> f32 {
 /// (k_i = 40 1/s on the paper's T_r = 92 ms).
 pub const MRAS_K_P: f32 = 3.7;
 
+/// The field weakener's crossover times the rotor time constant. The
+/// voltage answers a change of i_sd* through the rotor flux, a lag τ_r
+/// (all but the leakage share σ of it): crossing over at g ≫ 1/τ_r puts
+/// nearly 90° of that lag on the integrator's 90°. At the shipped
+/// 20 rad/s a 0.31 s rotor's weakened i_sd* swung between 0.3 and 0.8 of
+/// rated once a second and the q current was lost at 1.4 × rated speed
+/// (docs/field-weakening.md). At g = 1/τ_r the margin is about 60°.
+pub const WEAKENING_BANDWIDTH_TAU_R: f32 = 1.0;
+
+/// The weakener's crossover (rad/s) for the rotor time constant `tau_r`
+/// (s): [`WEAKENING_BANDWIDTH_TAU_R`]/τ_r, at most the shipped 20 rad/s.
+pub fn weakening_bandwidth(tau_r: f32) -> f32 {
+    math::min(WEAKENING_BANDWIDTH_TAU_R / tau_r, 20.0)
+}
+
+/// The weakener's integral rate (A/s) for the rated d-current `i_sd` (A):
+/// the shipped 200 A/s on the paper's 6.2 A, 32 × i_sd per second, so a
+/// motor's field moves at the same pace whatever its current.
+pub fn weakening_rate(i_sd: f32) -> f32 {
+    32.0 * i_sd
+}
+
+/// The MRAS's smallest |i_sq| over the rated d-current, ρ_min: at
+/// ρ = i_sq/i_sd = 0.24 the reactive-power error's sensitivity to the
+/// rotor resistance, 2ρ²/(1 + ρ²) of its magnetizing share, is 0.11;
+/// below it the error is the current loops' noise (docs/adaptation.md). The
+/// shipped 1.5 A is this on the paper's motor (i_sd = 6.2 A); as a fixed
+/// current it froze the estimate for good on motors whose rated current is
+/// below it, and let a 1 MW machine adapt at 0.3 % of its rated torque.
+pub const MRAS_RHO_MIN: f32 = 0.24;
+
 /// The MRAS's integral gain (1/s) for the rotor time constant `tau_r` (s):
 /// k_p/τ_r, so the PI's zero sits on the rotor's lag and the adaptation's
 /// loop crosses over at its sensitivity times k_p/τ_r, a fixed fraction of

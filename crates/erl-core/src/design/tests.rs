@@ -464,10 +464,12 @@ fn the_designed_drive_s_additions_on_known_numbers() {
             time_constant: 5e-3
         }
     );
-    // The MRAS floor for the board's dead time: 10·v_dead·L_r/(L_m ψ_r*).
+    // The MRAS floor for the board's dead time: 10·v_dead·L_r/(L_m ψ_r*);
+    // its current floor 0.24·i_sd.
     let crate::adapt::RotorAdaptation::Mras(m) = s.rotor_adaptation else {
         panic!("the design keeps the adaptation on")
     };
+    assert!(close(m.i_sq_min, rules::MRAS_RHO_MIN * i_sd, 1e-6));
     let v_dead = rules::dead_time_voltage(board.u_dc, board.dead_time, board.t_s);
     let p = &s.motor;
     let floor = 10.0 * v_dead * p.l_r / (p.l_m * p.psi_r_ref);

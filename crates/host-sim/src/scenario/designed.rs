@@ -15,6 +15,7 @@
 
 use erl_core::adapt::{MrasSettings, RotorAdaptation};
 use erl_core::design::{self, Board, Duty, Nameplate};
+use erl_core::weakening::FieldWeakeningSettings;
 use erl_core::{ComputationDelay, DriveSettings, VoltageLimit};
 use im_plant::plant::DcLink;
 use serde::Deserialize;
@@ -196,9 +197,9 @@ pub(super) fn settings(
     out.calibration_samples = file.calibration_samples;
     out.magnetized_fraction = file.magnetized_fraction;
     // The file's adaptation, with the design's frequency floor for the
-    // board's dead time and the design's gains for the rotor's time
-    // constant, unless the file gives gains other than the defaults
-    // (erl_core::design).
+    // board's dead time, its gains for the rotor's time constant and its
+    // current floor for the rated d-current, unless the file gives values
+    // other than the defaults (erl_core::design).
     out.rotor_adaptation = match (file.rotor_adaptation, designed.settings.rotor_adaptation) {
         (RotorAdaptation::Mras(f), RotorAdaptation::Mras(d)) => {
             let default = MrasSettings::DEFAULT;
@@ -208,16 +209,59 @@ pub(super) fn settings(
             } else {
                 (d.k_i, d.k_p)
             };
+            // The design's current floor for the motor unless the file
+            // gives its own.
+            let i_sq_min = if f.i_sq_min != default.i_sq_min {
+                f.i_sq_min
+            } else {
+                d.i_sq_min
+            };
             RotorAdaptation::Mras(MrasSettings {
                 omega_s_min: f.omega_s_min.max(d.omega_s_min),
                 k_i,
                 k_p,
+                i_sq_min,
                 ..f
             })
         }
         (f, _) => f,
     };
-    out.field_weakening = file.field_weakening;
+    // The file's weakener, with the design's crossover and rate for the
+    // rotor and the current unless the file gives its own.
+    out.field_weakening = match (file.field_weakening, designed.settings.field_weakening) {
+        (
+            FieldWeakeningSettings::VoltageFeedback {
+                reserve,
+                bandwidth,
+                filter_tau,
+                rate,
+                i_sd_min,
+            },
+            FieldWeakeningSettings::VoltageFeedback {
+                bandwidth: b,
+                rate: r,
+                ..
+            },
+        ) => {
+            let FieldWeakeningSettings::VoltageFeedback {
+                bandwidth: b0,
+                rate: r0,
+                ..
+            } = FieldWeakeningSettings::DEFAULT
+            else {
+                unreachable!("DEFAULT is the voltage feedback")
+            };
+            let own = bandwidth != b0 || rate != r0;
+            FieldWeakeningSettings::VoltageFeedback {
+                reserve,
+                bandwidth: if own { bandwidth } else { b },
+                filter_tau,
+                rate: if own { rate } else { r },
+                i_sd_min,
+            }
+        }
+        (f, _) => f,
+    };
     if c.speed_lead.is_some() {
         out.speed_lead = file.speed_lead;
     }
