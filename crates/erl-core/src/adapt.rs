@@ -290,6 +290,9 @@ pub struct MrasInput {
     pub omega_s: f32,
     /// Flux estimate ψ̂_rd (Wb).
     pub psi_rd: f32,
+    /// L_m·i_M(ψ̂_rd) (Wb), the flux model's `FluxState::psi_linear`:
+    /// ψ̂_rd on a linear machine.
+    pub psi_linear: f32,
     /// The run conditions other than ω_s and i_sq hold (closed-loop mode,
     /// voltage not saturated).
     pub enabled: bool,
@@ -350,7 +353,7 @@ impl Mras {
         st.v_prev = [x.v_new, st.v_prev[0]];
         st.i_prev = i;
         let q = v.q * i_m.d - v.d * i_m.q;
-        let psi_dot = st.r_r * self.inv_l_r * (self.l_m * i_m.d - x.psi_rd);
+        let psi_dot = st.r_r * self.inv_l_r * (self.l_m * i_m.d - x.psi_linear);
         let i2 = i_m.d * i_m.d + i_m.q * i_m.q;
         let q_hat = self.sigma_l_s * (ip.d * i.q - ip.q * i.d) * self.inv_t_s
             + x.omega_s * (self.sigma_l_s * i2 + self.lm_over_lr * x.psi_rd * i_m.d)
@@ -427,6 +430,7 @@ mod tests {
             v_new: v,
             omega_s,
             psi_rd: p.l_m * i_sd,
+            psi_linear: p.l_m * i_sd,
             enabled: false,
         };
         for _ in 0..400 {
@@ -469,6 +473,7 @@ mod tests {
                 v_new: Dq::new(-100.0, 300.0), // far from the model
                 omega_s,
                 psi_rd: 0.99,
+                psi_linear: 0.99,
                 enabled,
             };
             for _ in 0..5000 {
@@ -487,6 +492,7 @@ mod tests {
             v_new: Dq::new(-300.0, 600.0), // Q far above Q̂: "hotter"
             omega_s: 212.0,
             psi_rd: 0.99,
+            psi_linear: 0.99,
             enabled: true,
         };
         let mut last = st.r_r;

@@ -19,6 +19,7 @@
 //! (the start of magnetizing) the slip is finite.
 
 use crate::error::{ParamError, positive};
+use crate::magnetizing::{Curve, MagnetizingCurve};
 use crate::math;
 use crate::motor::MotorModel;
 
@@ -29,11 +30,17 @@ use crate::motor::MotorModel;
 pub struct FluxModelSettings {
     /// Smallest flux used in the slip division (Wb).
     pub psi_min: f32,
+    /// The magnetizing curve (5) runs on ([`MagnetizingCurve::LINEAR`]:
+    /// the paper's linear machine).
+    pub curve: MagnetizingCurve,
 }
 
 impl Default for FluxModelSettings {
     fn default() -> Self {
-        Self { psi_min: 0.05 }
+        Self {
+            psi_min: 0.05,
+            curve: MagnetizingCurve::LINEAR,
+        }
     }
 }
 
@@ -41,7 +48,10 @@ impl FluxModelSettings {
     /// Validates and builds the model for `motor` at the sample period `t_s` (s).
     pub fn try_build(&self, motor: &MotorModel, t_s: f32) -> Result<FluxModel, ParamError> {
         let psi_min = positive("psi_min", self.psi_min)?;
+        let p = &motor.params;
+        let curve = self.curve.try_build(p.l_m, p.psi_r_ref, motor.sigma_l_s)?;
         Ok(FluxModel {
+            curve,
             l_m: motor.params.l_m,
             decay: -libm::expm1f(-t_s / motor.t_r),
             lm_over_tr: motor.lm_over_tr,
@@ -55,6 +65,7 @@ impl FluxModelSettings {
 /// A validated rotor-flux current model.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FluxModel {
+    curve: Option<Curve>,
     l_m: f32,
     /// 1 − e^(−T_s/T_r) at the nominal T_r.
     decay: f32,
@@ -88,6 +99,10 @@ pub struct FluxState {
     pub decay: f32,
     /// L_m/T̂_r (H/s) of the rotor time constant in use: the slip gain of (7).
     pub lm_over_tr: f32,
+    /// L_m·i_M(ψ_rd) (Wb): the flux the present estimate's magnetizing
+    /// current gives on the linear model, which (5) relaxes L_m·i_sd
+    /// towards; ψ_rd itself without a curve.
+    pub psi_linear: f32,
 }
 
 impl FluxState {
@@ -98,6 +113,7 @@ impl FluxState {
         Self {
             psi_rd,
             inv_psi: 1.0 / math::max(psi_rd, psi_min),
+            psi_linear: psi_rd,
             ..Self::default()
         }
     }
@@ -139,6 +155,20 @@ impl FluxModel {
         self.psi_min
     }
 
+    /// The magnetizing curve, if the model runs on one.
+    pub fn curve(&self) -> Option<&Curve> {
+        self.curve.as_ref()
+    }
+
+    /// L_m·i_M(ψ) (Wb) on the model's curve; ψ without one.
+    #[inline(always)]
+    pub fn linear_flux(&self, psi: f32) -> f32 {
+        match &self.curve {
+            None => psi,
+            Some(c) => self.l_m * c.current(psi),
+        }
+    }
+
     /// The frame speed (7) for the present state: sets `omega_sl` and
     /// `omega_s` from i_sq (A) and the mechanical speed Ω (rad/s).
     #[inline(always)]
@@ -149,10 +179,22 @@ impl FluxModel {
 
     /// Advances the flux (5) and the slip angle by one sample period with the
     /// d-axis current i_sd (A) and the slip set by
-    /// [`update_speed`](Self::update_speed).
-    #[inline(always)]
-    pub fn advance(&self, st: &mut FluxState, i_sd: f32) {
-        st.psi_rd += st.decay * (self.l_m * i_sd - st.psi_rd);
+    /// [`update_speed`](Self::update_speed). `curved`: the next sample runs
+    /// on the curve, if the model has one (not while magnetizing: in the
+    /// boosted rise the machine's main flux runs L_lr·i_r above its rotor
+    /// flux and saturates first, which the inverse-Γ curve does not carry;
+    /// on the curve the model led a generated 783 W motor's flux by 1.2 %
+    /// at the hand-over, and the flux started 3.2 % short).
+    #[cfg_attr(not(feature = "size"), inline(always))]
+    #[cfg_attr(feature = "size", inline(never))]
+    pub fn advance(&self, st: &mut FluxState, i_sd: f32, curved: bool) {
+        // With a curve, dψ/dt = R_R·(i_sd − i_M(ψ)): L_m·i_M(ψ) in place of ψ.
+        st.psi_rd += st.decay * (self.l_m * i_sd - st.psi_linear);
+        st.psi_linear = if curved {
+            self.linear_flux(st.psi_rd)
+        } else {
+            st.psi_rd
+        };
         st.inv_psi = 1.0 / math::max(st.psi_rd, self.psi_min);
         st.theta_sl = math::wrap_pi(st.theta_sl + st.omega_sl * self.t_s); // (8)
     }
@@ -172,7 +214,7 @@ mod tests {
         let n = (m.t_r / t_s) as usize; // one time constant
         for _ in 0..n {
             fm.update_speed(&mut st, 0.0, 0.0);
-            fm.advance(&mut st, m.i_sd_ref);
+            fm.advance(&mut st, m.i_sd_ref, true);
         }
         let t = n as f32 * t_s;
         let expect = 0.99 * (1.0 - libm::expf(-t / m.t_r));
@@ -196,7 +238,7 @@ mod tests {
             fm.update_speed(&mut st, 7.0, 100.0);
             turned += (st.omega_s * t_s) as f64;
             theta_m += 100.0 * t_s as f64;
-            fm.advance(&mut st, m.i_sd_ref);
+            fm.advance(&mut st, m.i_sd_ref, true);
         }
         fm.update_angle(&mut st, ((2.0 * theta_m) % core::f64::consts::TAU) as f32);
         // 1 s at 2·100 + 12.24 rad/s.

@@ -74,6 +74,7 @@ pub mod error;
 pub mod fault;
 pub mod hal;
 pub mod irfoc;
+pub mod magnetizing;
 pub mod math;
 pub mod motor;
 pub mod observer;

@@ -115,7 +115,8 @@ impl Svm {
     ///
     /// Every output is finite for finite inputs; a NaN input gives NaN duties,
     /// which the drive's output check turns into a fault.
-    #[inline(always)]
+    #[cfg_attr(not(feature = "size"), inline(always))]
+    #[cfg_attr(feature = "size", inline(never))]
     pub fn modulate(&self, v_ref: AlphaBeta, u_dc: f32) -> SvmOutput {
         if !(u_dc > U_DC_MIN) {
             return SvmOutput {

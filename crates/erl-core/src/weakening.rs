@@ -49,6 +49,7 @@
 //! voltage is saturated or this limit acts.
 
 use crate::error::{ParamError, require};
+use crate::magnetizing::Curve;
 use crate::math;
 use crate::motor::MotorModel;
 use crate::transforms::Dq;
@@ -237,8 +238,11 @@ impl FieldWeakener {
     }
 
     /// One sample: the filter, the feed-forward, the integral, i_sd*.
-    #[inline(always)]
-    pub fn step(&self, st: &mut WeakeningState, x: &WeakeningInput) {
+    /// `curve`: the flux model's magnetizing curve, on which the
+    /// feed-forward's stator flux is read (`None`: L_s).
+    #[cfg_attr(not(feature = "size"), inline(always))]
+    #[cfg_attr(feature = "size", inline(never))]
+    pub fn step(&self, st: &mut WeakeningState, x: &WeakeningInput, curve: Option<&Curve>) {
         let v = &mut st.v_filtered;
         v.d += self.alpha * (x.v.d - v.d);
         v.q += self.alpha * (x.v.q - v.q);
@@ -247,7 +251,11 @@ impl FieldWeakener {
         let v_avail = self.reserve * x.v_max;
         let a = v_avail * inv_w;
         let b = self.sigma_l_s * x.i_sq_ref;
-        let ff = math::sqrt(math::max(a * a - b * b, 0.0)) * self.inv_l_s;
+        let lambda = math::sqrt(math::max(a * a - b * b, 0.0));
+        let ff = match curve {
+            None => lambda * self.inv_l_s,
+            Some(c) => c.current_for_stator_flux(lambda),
+        };
         let base = math::min(ff, self.i_sd_rated);
         let e = v_avail - v_demand;
         let d = math::clamp_sym(self.g_t_s_over_l_s * inv_w * e, self.step_max);
@@ -305,7 +313,7 @@ mod tests {
                 omega_s,
                 i_sq_ref: i_sq,
             };
-            w.step(&mut st, &x);
+            w.step(&mut st, &x, None);
         }
         st.i_sd_ref
     }

@@ -249,8 +249,11 @@ fn a_flux_state_carries_the_reciprocal_of_the_limited_flux() {
 #[test]
 fn the_flux_model_reports_its_minimum_flux() {
     let m = MotorParams::PAPER.try_build().unwrap();
-    let fm = FluxModelSettings { psi_min: 0.125 }
-        .try_build(&m, 2e-4)
-        .unwrap();
+    let fm = FluxModelSettings {
+        psi_min: 0.125,
+        ..FluxModelSettings::default()
+    }
+    .try_build(&m, 2e-4)
+    .unwrap();
     assert_eq!(fm.psi_min(), 0.125);
 }

@@ -271,7 +271,7 @@ pub(super) fn inverter_off(
         calibrate(cfg, st, &s.raw)?;
     }
     cfg.flux.update_speed(&mut st.flux, f.i_dq.q, f.omega);
-    cfg.flux.advance(&mut st.flux, f.i_dq.d);
+    cfg.flux.advance(&mut st.flux, f.i_dq.d, true);
     st.reset_for_inverter_off();
     st.fw = WeakeningState::rated(cfg.motor.i_sd_ref);
     Ok(PwmCommand::Off)
@@ -496,7 +496,7 @@ fn weaken(cfg: &DriveConfig, st: &mut DriveState, s: &Sensed, v: Dq) {
             omega_s: st.flux.omega_s,
             i_sq_ref: st.i_ref.q,
         };
-        w.step(&mut st.fw, &x);
+        w.step(&mut st.fw, &x, cfg.flux.curve());
     }
 }
 
@@ -554,7 +554,8 @@ pub(super) fn advance(
     if let Some(m) = &cfg.adapt {
         adapt_rotor(cfg, m, st, f);
     }
-    cfg.flux.advance(&mut st.flux, f.i_dq.d);
+    cfg.flux
+        .advance(&mut st.flux, f.i_dq.d, st.mode != Mode::Magnetizing);
     if st.mode == Mode::Magnetizing
         && st.flux.psi_rd >= cfg.psi_ready
         && let Some(target) = st.target
@@ -593,6 +594,7 @@ fn adapt_rotor(cfg: &DriveConfig, m: &Mras, st: &mut DriveState, f: &Feedback) {
         v_new: st.v_applied,
         omega_s: st.flux.omega_s,
         psi_rd: st.flux.psi_rd,
+        psi_linear: st.flux.psi_linear,
         // Frozen also while the outer loop is at its current limit: a
         // torque-limited move sweeps the frame speed through zero under
         // full current, where the reactive power says little.

@@ -24,6 +24,7 @@ use erl_core::current::CurrentSmcSettings;
 use erl_core::design::Nameplate;
 use erl_core::drive::{CurrentDisturbance, SpeedLead};
 use erl_core::irfoc::FluxModelSettings;
+use erl_core::magnetizing::{CURVE_POINTS, MagnetizingCurve};
 use erl_core::motor::MotorParams;
 use erl_core::observer::ObserverSettings;
 use erl_core::pi::{CurrentPiSettings, SpeedPiSettings};
@@ -206,6 +207,9 @@ fn put_settings(w: &mut Put, s: &DriveSettings) {
         SpeedSource::Sensor => 1,
     });
     w.f32(s.flux.psi_min);
+    w.u8(s.flux.curve.points);
+    w.f32s(&s.flux.curve.i);
+    w.f32s(&s.flux.curve.psi);
     match &s.rotor_adaptation {
         RotorAdaptation::Off => w.u8(0),
         RotorAdaptation::Mras(a) => {
@@ -379,7 +383,23 @@ fn take_settings(r: &mut Take) -> DriveSettings {
             0 => SpeedSource::Observer,
             _ => SpeedSource::Sensor,
         },
-        flux: FluxModelSettings { psi_min: r.f32() },
+        flux: FluxModelSettings {
+            psi_min: r.f32(),
+            curve: {
+                let points = r.variant(CURVE_POINTS as u8 + 1);
+                let mut c = MagnetizingCurve {
+                    points,
+                    ..MagnetizingCurve::LINEAR
+                };
+                for x in c.i.iter_mut() {
+                    *x = r.f32();
+                }
+                for x in c.psi.iter_mut() {
+                    *x = r.f32();
+                }
+                c
+            },
+        },
         rotor_adaptation: match r.variant(2) {
             0 => RotorAdaptation::Off,
             _ => RotorAdaptation::Mras(MrasSettings {
@@ -580,6 +600,12 @@ mod tests {
         s.speed_lead = SpeedLead::Reversal;
         s.speed.anti_windup = AntiWindup::Track;
         s.position.braking = 29.0;
+        s.flux.curve = MagnetizingCurve::from_points(
+            &[31.0, 32.0, 33.0, 34.0, 35.0, 36.0],
+            &[41.0, 42.0, 43.0, 44.0, 45.0, 46.0],
+        );
+        round_trip(&s, Some(&Nameplate::PAPER));
+        s.flux.curve = MagnetizingCurve::from_points(&[1.0, 2.0], &[0.3, 0.5]);
         round_trip(&s, Some(&Nameplate::PAPER));
         s.speed_law = SpeedLaw::SlidingMode;
         s.current_law = CurrentLaw::SlidingMode;

@@ -27,7 +27,8 @@
 //! added the designed drive's d-axis disturbance estimate, speed lead,
 //! magnetizing boost and the MRAS's filtered gate; version 5 the current
 //! references' slew; version 6 the position surface's braking branch;
-//! version 7 the speed integral's anti-windup. Any
+//! version 7 the speed integral's anti-windup, version 8 the flux model's
+//! magnetizing curve. Any
 //! change to `DriveSettings`, `Nameplate` or a type inside them changes the
 //! layout: bump [`VERSION`] with it (the test
 //! `the_payload_layout_is_pinned` fails until then), so that a record of the
@@ -41,7 +42,7 @@ use crate::profile::BoardProfile;
 /// The magic at offset 0.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"ERLS");
 /// The format version this firmware writes and reads.
-pub const VERSION: u16 = 7;
+pub const VERSION: u16 = 8;
 /// The programming unit (bytes): one double word (RM0440, "Flash program
 /// and erase operations": main memory is programmed 64 bits at a time, with
 /// 8 ECC bits).
@@ -341,7 +342,7 @@ mod tests {
         let p = &buf[..n];
         assert_eq!(
             (VERSION, p.len(), crc32(p)),
-            (7, 388, 0xD7BF_0CDE),
+            (8, 437, 0x85E9_B931),
             "the serialized form of DriveSettings or Nameplate changed: bump store::format::VERSION"
         );
     }

@@ -156,6 +156,23 @@ pub fn drive_tree(sc: &Scenario, run: &Run, c: &Commissioned) -> toml::Table {
         comp.insert("i_0".into(), toml::Value::Float(f64::from(i_0)));
         ctl.insert("inverter_compensation".into(), toml::Value::Table(comp));
     }
+    // The measured magnetizing curve, which the flux model and the
+    // weakener run on.
+    let curve = &c.design.settings.flux.curve;
+    if curve.points > 0 {
+        let list = |v: &mut dyn Iterator<Item = f32>| {
+            toml::Value::Array(v.map(|x| toml::Value::Float(f64::from(x))).collect())
+        };
+        let mut t = toml::Table::new();
+        t.insert("i".into(), list(&mut curve.pairs().map(|p| p.0)));
+        t.insert("psi".into(), list(&mut curve.pairs().map(|p| p.1)));
+        let flux = ctl
+            .entry("flux")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let Some(f) = flux.as_table_mut() {
+            f.insert("curve".into(), toml::Value::Table(t));
+        }
+    }
     tree.insert("controller".into(), toml::Value::Table(ctl));
     tree
 }

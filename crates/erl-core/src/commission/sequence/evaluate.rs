@@ -11,6 +11,7 @@ use super::{
 };
 use crate::design::{Design, DesignError, design_with};
 use crate::drive::{DriveConfig, DriveSettings, InverterCompensation, SpeedLead};
+use crate::magnetizing::CURVE_POINTS;
 use crate::math;
 use crate::motor::MotorParams;
 
@@ -115,6 +116,12 @@ impl Sequence {
                 );
                 let mut design = self.design(&motor, Stage::Mechanics)?;
                 design.settings.inverter_compensation = self.compensation(&known.standstill);
+                // The flux model and the weakener run on the measured curve.
+                let st = &known.standstill;
+                let c = &mut design.settings.flux.curve;
+                c.points = st.points.min(CURVE_POINTS) as u8;
+                c.i.copy_from_slice(&st.curve_i[..CURVE_POINTS]);
+                c.psi.copy_from_slice(&st.curve_psi[..CURVE_POINTS]);
                 self.keep_board(&mut design.settings);
                 let cfg = build(&design.settings, Stage::Mechanics)?;
                 let phase_error = match design.settings.inverter_compensation {

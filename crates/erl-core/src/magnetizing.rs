@@ -1,0 +1,404 @@
+//! The magnetizing curve: the main flux against the magnetizing current,
+//! for the flux model (5) and the field weakener where the machine
+//! saturates (docs/field-weakening.md).
+//!
+//! # The form
+//! In the inverse-Γ form the drive uses (L_m = L_r = L_M), the rotor flux
+//! obeys dψ/dt = R_R·(i_sd − i_M(ψ)) and, at DC, ψ = ψ_M(i_M): the curve
+//! commissioning measures at its DC levels. A linear machine has
+//! i_M(ψ) = ψ/L_M and (5) as the paper writes it. A saturating one needs
+//! less current per weber at low flux: a generated motor's flux at 0.3 of
+//! its rated magnetizing current is 1.45 × what the rated secant gives, and
+//! a weakened field on the linear model sits that far above its estimate.
+//!
+//! The curve is kept as its inverse secant Γ(ψ) = i_M/ψ at each point,
+//! interpolated linearly in ψ between points and held flat outside them,
+//! and i_M(ψ) = ψ·Γ(ψ): exact at the points, no division in the step. The
+//! motor's rated point ends it: the measured points below ψ_r*, then
+//! (ψ_r*, ψ_r*/L_M), so the drive's rated point lies on the curve, and
+//! above ψ_r* the model is the linear one on L_M. The drive runs below
+//! rated flux (weakened, or demagnetized) where the curve matters; deep in
+//! saturation the rotor's own R_R falls with L_M (R_R = R_r·(L_M/L_r)² of
+//! the T model), which a curve alone does not carry. For the same reason
+//! the flux model leaves the curve aside while magnetizing
+//! ([`FluxModel::advance`](crate::irfoc::FluxModel::advance)).
+
+use crate::error::ParamError;
+use crate::math;
+
+/// Most points of a curve: the drive uses those below rated flux, the
+/// lowest six of commissioning's DC levels (six by default).
+pub const CURVE_POINTS: usize = 6;
+
+/// A measured magnetizing curve: `points` pairs (i_M (A), ψ_M (Wb)), both
+/// strictly increasing and positive; `points = 0` is the linear machine
+/// (the paper's model). The pairs past `points` are ignored.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MagnetizingCurve {
+    /// Number of points used, at most [`CURVE_POINTS`].
+    pub points: u8,
+    /// Magnetizing current of each point (A, peak).
+    pub i: [f32; CURVE_POINTS],
+    /// Main flux of each point (Wb).
+    pub psi: [f32; CURVE_POINTS],
+}
+
+impl MagnetizingCurve {
+    /// The linear machine.
+    pub const LINEAR: Self = Self {
+        points: 0,
+        i: [0.0; CURVE_POINTS],
+        psi: [0.0; CURVE_POINTS],
+    };
+
+    /// The curve through the pairs of `i` and `psi` (the first
+    /// [`CURVE_POINTS`] of the shorter).
+    #[inline(never)]
+    pub fn from_points(i: &[f32], psi: &[f32]) -> Self {
+        let mut c = Self::LINEAR;
+        let n = i.len().min(psi.len()).min(CURVE_POINTS);
+        c.i[..n].copy_from_slice(&i[..n]);
+        c.psi[..n].copy_from_slice(&psi[..n]);
+        c.points = n as u8;
+        c
+    }
+
+    /// The points in use: (i, ψ).
+    pub fn pairs(&self) -> impl Iterator<Item = (f32, f32)> + '_ {
+        let n = usize::from(self.points).min(CURVE_POINTS);
+        self.i[..n]
+            .iter()
+            .copied()
+            .zip(self.psi[..n].iter().copied())
+    }
+
+    /// Validates the curve and builds it for the motor: its points below
+    /// `psi_ref` (Wb), then the rated point (ψ_r*, ψ_r*/`l_m`), with the
+    /// leakage `l_sigma` (H) for the weakener's stator-flux inverse. `None`
+    /// for the linear machine. Refused (`curve`) unless the points are
+    /// finite, positive and increasing, at most [`CURVE_POINTS`], and each
+    /// secant below ψ_r* within [L_M/2, 4·L_M] (a curve in other units, or
+    /// of another motor, is not this one's).
+    #[inline(never)]
+    pub fn try_build(
+        &self,
+        l_m: f32,
+        psi_ref: f32,
+        l_sigma: f32,
+    ) -> Result<Option<Curve>, ParamError> {
+        let n = usize::from(self.points);
+        if n == 0 {
+            return Ok(None);
+        }
+        let mut c = Curve {
+            n: 0,
+            psi: [0.0; KNOTS],
+            gamma: [0.0; KNOTS],
+            l_sigma,
+        };
+        let mut ok = n <= CURVE_POINTS;
+        let mut last = (0.0f32, 0.0f32);
+        // The points below ψ_r* are a prefix (ψ increases, or the curve is
+        // refused): they keep their index.
+        let mut below = 0;
+        for k in 0..n.min(CURVE_POINTS) {
+            let (i, psi) = (self.i[k], self.psi[k]);
+            let gamma = i / psi;
+            // NaN fails every comparison.
+            ok &= i > last.0 && psi > last.1 && i < f32::INFINITY && gamma < f32::INFINITY;
+            last = (i, psi);
+            if psi < psi_ref {
+                // Below rated flux the secant is L_M's or larger (a
+                // saturating machine's, at most a few times L_M).
+                ok &= gamma * l_m > 0.25 && gamma * l_m < 2.0;
+                c.psi[k] = psi;
+                c.gamma[k] = gamma;
+                below = k + 1;
+            }
+        }
+        if !ok {
+            return Err(ParamError::new(
+                "curve",
+                f32::from(self.points),
+                "at most 6 points (A, Wb), finite, positive and increasing; below psi_r_ref secants within [l_m/2, 4 l_m]",
+            ));
+        }
+        let j = below.min(CURVE_POINTS);
+        c.psi[j] = psi_ref;
+        c.gamma[j] = 1.0 / l_m;
+        c.n = (j + 1) as u8;
+        Ok(Some(c))
+    }
+}
+
+/// A validated magnetizing curve, ended by the motor's rated point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Curve {
+    n: u8,
+    /// Main flux of each point (Wb), the last ψ_r*.
+    psi: [f32; KNOTS],
+    /// Inverse secant i_M/ψ at each point (1/H).
+    gamma: [f32; KNOTS],
+    /// L_σ (H).
+    l_sigma: f32,
+}
+
+/// Points of a built curve: the measured ones below ψ_r*, and ψ_r*.
+const KNOTS: usize = CURVE_POINTS + 1;
+
+impl Curve {
+    /// The inverse secant 1/L(ψ) at `psi` ≥ 0 (Wb, 1/H): linear in ψ
+    /// between points, flat outside them.
+    #[inline(always)]
+    fn inverse_secant(&self, psi: f32) -> f32 {
+        // 1..=KNOTS by construction; clamped so that no index can fail.
+        let n = usize::from(self.n).clamp(1, KNOTS);
+        if psi <= self.psi[0] {
+            return self.gamma[0];
+        }
+        for k in 1..n {
+            if psi <= self.psi[k] {
+                let t = (psi - self.psi[k - 1]) / (self.psi[k] - self.psi[k - 1]);
+                return self.gamma[k - 1] + t * (self.gamma[k] - self.gamma[k - 1]);
+            }
+        }
+        self.gamma[n - 1]
+    }
+
+    /// The magnetizing current of the flux `psi` (Wb): i_M(ψ) = ψ/L(|ψ|),
+    /// odd in ψ (A).
+    #[inline(never)]
+    pub fn current(&self, psi: f32) -> f32 {
+        psi * self.inverse_secant(math::abs(psi))
+    }
+
+    /// The d current (A) whose steady state puts the stator flux
+    /// L_σ·i_sd + ψ(i_sd) at `lambda` ≥ 0 (Wb): ψ from `lambda` linearly
+    /// between the points' stator fluxes ψ_k(1 + L_σ/L_k), flat-secant
+    /// outside them, then i_M(ψ). Exact at the points and for a linear
+    /// curve (λ/L_s).
+    #[inline(never)]
+    pub fn current_for_stator_flux(&self, lambda: f32) -> f32 {
+        // 1..=KNOTS by construction; clamped so that no index can fail.
+        let n = usize::from(self.n).clamp(1, KNOTS);
+        let g = |k: usize| self.psi[k] * (1.0 + self.l_sigma * self.gamma[k]);
+        let mut k = 0;
+        while k < n && g(k) < lambda {
+            k += 1;
+        }
+        let psi = if k == 0 || k == n {
+            let j = if k == 0 { 0 } else { n - 1 };
+            lambda / (1.0 + self.l_sigma * self.gamma[j])
+        } else {
+            let (g0, g1) = (g(k - 1), g(k));
+            self.psi[k - 1] + (lambda - g0) / (g1 - g0) * (self.psi[k] - self.psi[k - 1])
+        };
+        self.current(psi)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A saturating curve: ψ = 0.36·i up to 1 A, bending to 0.6 Wb at 4 A.
+    fn curve() -> MagnetizingCurve {
+        MagnetizingCurve::from_points(
+            &[0.5, 0.76, 1.15, 1.74, 2.63, 3.99],
+            &[0.179, 0.271, 0.393, 0.494, 0.556, 0.594],
+        )
+    }
+
+    #[test]
+    fn the_curve_passes_through_the_rated_point_and_its_own_points() {
+        // Anchored where the curve's own secant is (no scaling).
+        let c0 = curve();
+        let l_at = 0.494 / 1.74;
+        let c = c0.try_build(l_at, 0.494, 0.02).unwrap().unwrap();
+        for (i, psi) in c0.pairs().filter(|p| p.1 <= 0.494) {
+            assert!((c.current(psi) - i).abs() < 1e-5 * i, "{i} {psi}");
+            assert!((c.current(-psi) + i).abs() < 1e-5 * i);
+        }
+        // Above the rated point the model is linear on L_M.
+        assert!((c.current(0.6) - 0.6 / l_at).abs() < 1e-5);
+        // Anchored at another L_M: the rated point is on the curve.
+        let c = c0.try_build(0.26, 0.52, 0.02).unwrap().unwrap();
+        assert!((c.current(0.52) - 0.52 / 0.26).abs() < 1e-5);
+        // Below the first point the secant is flat: linear through 0.
+        assert!((c.current(0.05) / c.current(0.1) - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_stator_flux_inverse_undoes_the_forward_map() {
+        let l_sigma = 0.03;
+        let c = curve().try_build(0.28, 0.5, l_sigma).unwrap().unwrap();
+        for psi in [0.05f32, 0.179, 0.3, 0.45, 0.5, 0.58, 0.7] {
+            let i = c.current(psi);
+            let lambda = l_sigma * i + psi;
+            let back = c.current_for_stator_flux(lambda);
+            // Exact at the points, within the interpolation's bend between.
+            assert!((back - i).abs() <= 0.01 * i, "{psi}: {back} vs {i}");
+        }
+        // A one-point curve is linear: λ/L_s.
+        let lin = MagnetizingCurve::from_points(&[2.0], &[0.5])
+            .try_build(0.25, 0.5, l_sigma)
+            .unwrap()
+            .unwrap();
+        let l_s = 0.25 + l_sigma;
+        assert!((lin.current_for_stator_flux(0.4) - 0.4 / l_s).abs() < 1e-6);
+        assert!((lin.current(0.3) - 0.3 / 0.25).abs() < 1e-6);
+    }
+
+    #[test]
+    fn bad_curves_are_refused_by_name() {
+        let refused = |c: MagnetizingCurve| c.try_build(0.28, 0.5, 0.02).unwrap_err().name();
+        let mut c = curve();
+        c.i[2] = c.i[1];
+        assert_eq!(refused(c), "curve");
+        let mut c = curve();
+        c.psi[3] = f32::NAN;
+        assert_eq!(refused(c), "curve");
+        let mut c = curve();
+        c.i[0] = -0.5;
+        assert_eq!(refused(c), "curve");
+        // Far from the motor's L_M (a curve in mA, say).
+        assert_eq!(
+            curve().try_build(2.8, 0.5, 0.02).unwrap_err().name(),
+            "curve"
+        );
+        // Deep saturation above rated flux is the curve's own business.
+        assert!(curve().try_build(0.36, 0.2, 0.02).is_ok());
+        let mut c = curve();
+        c.points = CURVE_POINTS as u8 + 1;
+        assert_eq!(refused(c), "curve");
+        assert_eq!(
+            MagnetizingCurve::LINEAR.try_build(0.28, 0.5, 0.02),
+            Ok(None)
+        );
+    }
+}
+
+/// `{ i = [...], psi = [...] }`: the points in use, both lists the same
+/// length (at most [`CURVE_POINTS`]); empty lists are the linear machine.
+#[cfg(feature = "serde")]
+mod serde_impl {
+    use super::{CURVE_POINTS, MagnetizingCurve};
+    use serde::de::{self, MapAccess, SeqAccess, Visitor};
+    use serde::ser::SerializeStruct;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    impl Serialize for MagnetizingCurve {
+        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            let n = usize::from(self.points).min(CURVE_POINTS);
+            let mut st = s.serialize_struct("MagnetizingCurve", 2)?;
+            st.serialize_field("i", &self.i[..n])?;
+            st.serialize_field("psi", &self.psi[..n])?;
+            st.end()
+        }
+    }
+
+    /// Up to [`CURVE_POINTS`] numbers.
+    struct Points([f32; CURVE_POINTS], usize);
+
+    impl<'de> Deserialize<'de> for Points {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct V;
+            impl<'de> Visitor<'de> for V {
+                type Value = Points;
+                fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                    write!(f, "a list of at most {CURVE_POINTS} numbers")
+                }
+                fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Points, A::Error> {
+                    let mut p = Points([0.0; CURVE_POINTS], 0);
+                    while let Some(x) = seq.next_element::<f32>()? {
+                        if p.1 == CURVE_POINTS {
+                            return Err(de::Error::invalid_length(p.1 + 1, &self));
+                        }
+                        p.0[p.1] = x;
+                        p.1 += 1;
+                    }
+                    Ok(p)
+                }
+            }
+            d.deserialize_seq(V)
+        }
+    }
+
+    /// A key of the table.
+    enum Field {
+        I,
+        Psi,
+    }
+
+    impl<'de> Deserialize<'de> for Field {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct V;
+            impl Visitor<'_> for V {
+                type Value = Field;
+                fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                    f.write_str("`i` or `psi`")
+                }
+                fn visit_str<E: de::Error>(self, v: &str) -> Result<Field, E> {
+                    match v {
+                        "i" => Ok(Field::I),
+                        "psi" => Ok(Field::Psi),
+                        other => Err(de::Error::unknown_field(other, &["i", "psi"])),
+                    }
+                }
+            }
+            d.deserialize_identifier(V)
+        }
+    }
+
+    impl<'de> Deserialize<'de> for MagnetizingCurve {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            struct V;
+            impl<'de> Visitor<'de> for V {
+                type Value = MagnetizingCurve;
+                fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                    f.write_str("a table { i = [...], psi = [...] }")
+                }
+                // Non-self-describing formats (postcard) write the fields
+                // in order.
+                fn visit_seq<A: SeqAccess<'de>>(
+                    self,
+                    mut seq: A,
+                ) -> Result<MagnetizingCurve, A::Error> {
+                    let i: Points = seq
+                        .next_element()?
+                        .ok_or_else(|| de::Error::invalid_length(0, &self))?;
+                    let psi: Points = seq
+                        .next_element()?
+                        .ok_or_else(|| de::Error::invalid_length(1, &self))?;
+                    if i.1 != psi.1 {
+                        return Err(de::Error::custom(
+                            "i and psi must list the same number of points",
+                        ));
+                    }
+                    Ok(MagnetizingCurve::from_points(&i.0[..i.1], &psi.0[..psi.1]))
+                }
+                fn visit_map<A: MapAccess<'de>>(
+                    self,
+                    mut map: A,
+                ) -> Result<MagnetizingCurve, A::Error> {
+                    let (mut i, mut psi) = (None, None);
+                    while let Some(k) = map.next_key::<Field>()? {
+                        match k {
+                            Field::I => i = Some(map.next_value::<Points>()?),
+                            Field::Psi => psi = Some(map.next_value::<Points>()?),
+                        }
+                    }
+                    let i = i.ok_or_else(|| de::Error::missing_field("i"))?;
+                    let psi = psi.ok_or_else(|| de::Error::missing_field("psi"))?;
+                    if i.1 != psi.1 {
+                        return Err(de::Error::custom(
+                            "i and psi must list the same number of points",
+                        ));
+                    }
+                    Ok(MagnetizingCurve::from_points(&i.0[..i.1], &psi.0[..psi.1]))
+                }
+            }
+            d.deserialize_struct("MagnetizingCurve", &["i", "psi"], V)
+        }
+    }
+}
