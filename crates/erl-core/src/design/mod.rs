@@ -517,15 +517,20 @@ pub fn design_with(
     }
     // The weakener's loop closes through the rotor flux: its crossover
     // follows the rotor (rules::weakening_bandwidth).
+    // Its reserve leaves the d loop's switching term room on the circle
+    // (rules::weakening_reserve).
     if let FieldWeakeningSettings::VoltageFeedback {
-        reserve,
         filter_tau,
         i_sd_min,
         ..
     } = s.field_weakening
     {
+        let k_d = math::max(
+            s.current_speed.reaching_d.k,
+            s.current_position.reaching_d.k,
+        );
         s.field_weakening = FieldWeakeningSettings::VoltageFeedback {
-            reserve,
+            reserve: rules::weakening_reserve(k_d, v_max),
             bandwidth: rules::weakening_bandwidth(params.l_r / params.r_r),
             filter_tau,
             rate: rules::weakening_rate(i_sd),

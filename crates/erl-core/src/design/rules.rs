@@ -367,6 +367,24 @@ pub fn weakening_bandwidth(tau_r: f32) -> f32 {
     math::min(WEAKENING_BANDWIDTH_TAU_R / tau_r, 20.0)
 }
 
+/// The weakener's reserve m (the share of the voltage circle the weakened
+/// voltage is kept at) for the current loops' d-axis switching gain `k_d`
+/// (V) on the circle `v_max` (V): the d-priority circle gives v_d first,
+/// so a d-current error beyond the boundary layer, which puts up to ±k_d
+/// on v_d, must still leave v_q the weakened voltage:
+/// m = √(1 − (k_d/v_max)²), at most the shipped 0.92 and at least 0.5. The
+/// designed k_d is 0.53–0.65 of v_max on the generated motors (m = 0.76–0.85);
+/// at 0.92 an 850 W motor's q current was lost in one period at 1.3 × rated
+/// speed and the phase current reached the trip, at 0.85 it peaks at
+/// 1.09 × the continuous limit (docs/field-weakening.md).
+pub fn weakening_reserve(k_d: f32, v_max: f32) -> f32 {
+    let x = k_d / v_max;
+    math::max(
+        0.5,
+        math::min(0.92, math::sqrt(math::max(1.0 - x * x, 0.0))),
+    )
+}
+
 /// The weakener's integral rate (A/s) for the rated d-current `i_sd` (A):
 /// the shipped 200 A/s on the paper's 6.2 A, 32 × i_sd per second, so a
 /// motor's field moves at the same pace whatever its current.

@@ -476,4 +476,33 @@ fn the_designed_drive_s_additions_on_known_numbers() {
     assert!(m.filtered_gate);
     assert!(floor > 5.0, "{floor}");
     assert!(close(m.omega_s_min, floor, 1e-5), "{}", m.omega_s_min);
+    // The weakener: crossover 1/τ_r (at most 20 rad/s), 32·i_sd per second,
+    // and a reserve that leaves the d loop's switching gain room on the
+    // d-priority circle.
+    let crate::weakening::FieldWeakeningSettings::VoltageFeedback {
+        reserve,
+        bandwidth,
+        rate,
+        ..
+    } = s.field_weakening
+    else {
+        panic!("the design keeps the weakener on")
+    };
+    let tau_r = p.l_r / p.r_r;
+    assert!(
+        close(bandwidth, (1.0 / tau_r).min(20.0), 1e-5),
+        "{bandwidth}"
+    );
+    assert!(close(rate, 32.0 * i_sd, 1e-5), "{rate}");
+    let k_d = s
+        .current_speed
+        .reaching_d
+        .k
+        .max(s.current_position.reaching_d.k);
+    let x = k_d / d.v_max;
+    assert!(x > 0.0 && x < 1.0, "{x}");
+    let expect = (1.0 - x * x).sqrt().clamp(0.5, 0.92);
+    assert!(close(reserve, expect, 1e-5), "{reserve} against {expect}");
+    // The d switching at its full gain still leaves v_q the weakened voltage.
+    assert!((reserve * d.v_max).powi(2) + k_d * k_d <= d.v_max.powi(2) * (1.0 + 1e-5));
 }

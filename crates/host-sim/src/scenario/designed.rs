@@ -227,7 +227,8 @@ pub(super) fn settings(
         (f, _) => f,
     };
     // The file's weakener, with the design's crossover and rate for the
-    // rotor and the current unless the file gives its own.
+    // rotor and the current, and its reserve for the current loops'
+    // switching, unless the file gives its own.
     out.field_weakening = match (file.field_weakening, designed.settings.field_weakening) {
         (
             FieldWeakeningSettings::VoltageFeedback {
@@ -238,12 +239,14 @@ pub(super) fn settings(
                 i_sd_min,
             },
             FieldWeakeningSettings::VoltageFeedback {
+                reserve: m,
                 bandwidth: b,
                 rate: r,
                 ..
             },
         ) => {
             let FieldWeakeningSettings::VoltageFeedback {
+                reserve: m0,
                 bandwidth: b0,
                 rate: r0,
                 ..
@@ -253,7 +256,7 @@ pub(super) fn settings(
             };
             let own = bandwidth != b0 || rate != r0;
             FieldWeakeningSettings::VoltageFeedback {
-                reserve,
+                reserve: if reserve != m0 { reserve } else { m },
                 bandwidth: if own { bandwidth } else { b },
                 filter_tau,
                 rate: if own { rate } else { r },
