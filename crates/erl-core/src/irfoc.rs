@@ -37,14 +37,17 @@ pub struct FluxModelSettings {
 
 impl Default for FluxModelSettings {
     fn default() -> Self {
-        Self {
-            psi_min: 0.05,
-            curve: MagnetizingCurve::LINEAR,
-        }
+        Self::DEFAULT
     }
 }
 
 impl FluxModelSettings {
+    /// ψ_min = 0.05 Wb, the linear machine.
+    pub const DEFAULT: Self = Self {
+        psi_min: 0.05,
+        curve: MagnetizingCurve::LINEAR,
+    };
+
     /// Validates and builds the model for `motor` at the sample period `t_s` (s).
     pub fn try_build(&self, motor: &MotorModel, t_s: f32) -> Result<FluxModel, ParamError> {
         let psi_min = positive("psi_min", self.psi_min)?;

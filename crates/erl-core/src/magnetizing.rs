@@ -324,6 +324,14 @@ mod serde_impl {
         }
     }
 
+    /// The curve of the two lists, which must be as long as each other.
+    fn curve_of<E: de::Error>(i: Points, psi: Points) -> Result<MagnetizingCurve, E> {
+        if i.1 != psi.1 {
+            return Err(E::custom("i and psi must list the same number of points"));
+        }
+        Ok(MagnetizingCurve::from_points(&i.0[..i.1], &psi.0[..psi.1]))
+    }
+
     /// A key of the table.
     enum Field {
         I,
@@ -370,12 +378,7 @@ mod serde_impl {
                     let psi: Points = seq
                         .next_element()?
                         .ok_or_else(|| de::Error::invalid_length(1, &self))?;
-                    if i.1 != psi.1 {
-                        return Err(de::Error::custom(
-                            "i and psi must list the same number of points",
-                        ));
-                    }
-                    Ok(MagnetizingCurve::from_points(&i.0[..i.1], &psi.0[..psi.1]))
+                    curve_of(i, psi)
                 }
                 fn visit_map<A: MapAccess<'de>>(
                     self,
@@ -390,12 +393,7 @@ mod serde_impl {
                     }
                     let i = i.ok_or_else(|| de::Error::missing_field("i"))?;
                     let psi = psi.ok_or_else(|| de::Error::missing_field("psi"))?;
-                    if i.1 != psi.1 {
-                        return Err(de::Error::custom(
-                            "i and psi must list the same number of points",
-                        ));
-                    }
-                    Ok(MagnetizingCurve::from_points(&i.0[..i.1], &psi.0[..psi.1]))
+                    curve_of(i, psi)
                 }
             }
             d.deserialize_struct("MagnetizingCurve", &["i", "psi"], V)

@@ -336,10 +336,7 @@ impl DriveSettings {
             observer: ObserverSettings { bandwidth: 400.0 },
             load: LoadCompensation::Observer,
             speed_source: SpeedSource::Observer,
-            flux: FluxModelSettings {
-                psi_min: 0.05,
-                curve: crate::magnetizing::MagnetizingCurve::LINEAR,
-            },
+            flux: FluxModelSettings::DEFAULT,
             // The paper's drive keeps the nominal R_r: its Fig. 5 and 6 are
             // the detuned drive (docs/adaptation.md).
             rotor_adaptation: RotorAdaptation::Off,
