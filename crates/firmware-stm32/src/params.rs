@@ -257,6 +257,49 @@ impl NameplateField {
     }
 }
 
+/// A path `g` and `s` accept: one of the settings ([`ParamId`]) or a
+/// nameplate field. This is the one list of them: the console's parser and
+/// the host tool both read it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Path {
+    /// A drive setting.
+    Setting(ParamId),
+    /// A nameplate field.
+    Nameplate(NameplateField),
+}
+
+impl Path {
+    /// Every path: the settings in table order, then the nameplate.
+    pub fn all() -> impl Iterator<Item = Path> {
+        let settings = ParamId::ALL.iter().map(|&p| Path::Setting(p));
+        settings.chain(NameplateField::ALL.into_iter().map(Path::Nameplate))
+    }
+
+    /// The path of a name.
+    pub fn from_name(name: &[u8]) -> Option<Self> {
+        match ParamId::from_name(name) {
+            Some(p) => Some(Path::Setting(p)),
+            None => NameplateField::from_name(name).map(Path::Nameplate),
+        }
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Path::Setting(p) => p.name(),
+            Path::Nameplate(f) => f.name(),
+        }
+    }
+
+    /// Its unit.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Path::Setting(p) => p.unit(),
+            Path::Nameplate(f) => f.unit(),
+        }
+    }
+}
+
 /// A nameplate with no field set.
 pub const NO_NAMEPLATE: Nameplate = Nameplate {
     power: 0.0,
@@ -305,6 +348,21 @@ mod tests {
         assert_eq!(NameplateField::unset(&n), None);
         assert!(NameplateField::Frequency.set(&n, 1001.0).is_err());
         assert!(ParamId::from_name(b"nameplate.power").is_none());
+    }
+
+    #[test]
+    fn every_path_is_named_once_and_found_by_its_name() {
+        let all: std::vec::Vec<Path> = Path::all().collect();
+        assert_eq!(all.len(), ParamId::ALL.len() + NameplateField::ALL.len());
+        for (i, p) in all.iter().enumerate() {
+            assert_eq!(Path::from_name(p.name().as_bytes()), Some(*p));
+            assert!(all[i + 1..].iter().all(|q| q.name() != p.name()));
+        }
+        assert_eq!(
+            Path::from_name(b"nameplate.speed"),
+            Some(Path::Nameplate(NameplateField::Speed))
+        );
+        assert_eq!(Path::from_name(b"nameplate.torque"), None);
     }
 
     #[test]

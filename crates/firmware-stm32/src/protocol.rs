@@ -27,13 +27,14 @@
 //! checksum is refused; a request with one gets a reply with one.
 //!
 //! Replies: `ok`, `ok <value>`, or `err <reason>`; unsolicited lines start
-//! with `fault`, `T` (telemetry) and `commission` (its progress and
-//! result; its failure is an unsolicited `err commission <stage>: …`). A refused request changes nothing.
+//! with `fault`, `T` (telemetry) and `commission` (its progress, its result
+//! and its stop, `commission failed <stage>: …`), never with `ok` or `err`.
+//! A refused request changes nothing.
 
 use core::fmt;
 
 use crate::fmt::Sci;
-use crate::params::{NameplateField, ParamId};
+use crate::params::{NameplateField, ParamId, Path};
 
 /// Longest accepted line, without its terminator.
 pub const MAX_LINE: usize = 96;
@@ -248,18 +249,16 @@ pub fn parse(line: &[u8]) -> Result<Line, ProtoError> {
         },
         b"g" => {
             let w = words.next().ok_or(ProtoError::MissingArgument)?;
-            match (ParamId::from_name(w), NameplateField::from_name(w)) {
-                (Some(p), _) => Request::Get(p),
-                (None, Some(f)) => Request::GetNameplate(f),
-                (None, None) => return Err(ProtoError::UnknownParam),
+            match Path::from_name(w).ok_or(ProtoError::UnknownParam)? {
+                Path::Setting(p) => Request::Get(p),
+                Path::Nameplate(f) => Request::GetNameplate(f),
             }
         }
         b"s" => {
             let w = words.next().ok_or(ProtoError::MissingArgument)?;
-            match (ParamId::from_name(w), NameplateField::from_name(w)) {
-                (Some(p), _) => Request::Set(p, number(words.next())?),
-                (None, Some(f)) => Request::SetNameplate(f, number(words.next())?),
-                (None, None) => return Err(ProtoError::UnknownParam),
+            match Path::from_name(w).ok_or(ProtoError::UnknownParam)? {
+                Path::Setting(p) => Request::Set(p, number(words.next())?),
+                Path::Nameplate(f) => Request::SetNameplate(f, number(words.next())?),
             }
         }
         b"f" => match words.next() {

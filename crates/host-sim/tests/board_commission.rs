@@ -13,13 +13,14 @@ use host_sim::commission;
 use host_sim::scenario::Scenario;
 use host_sim::virtual_board::{Core, case_of};
 
-/// The scenario with its shaft free and unloaded, as `host-sim commission`
-/// runs it (its `[load]` is for the designed drive's runs).
+/// The krause-3hp commission scenario as it ships, its `[load]` included:
+/// the virtual board applies a load only while the drive runs (speed or
+/// position control), so commissioning sees the shaft free, as `host-sim
+/// commission` runs it.
 fn scenario() -> Scenario {
     let path =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/commission/krause-3hp.toml");
-    let free = [("load.steps".to_string(), "[[0.0, 0.0]]".to_string())];
-    Scenario::load(&path.display().to_string(), &free).unwrap_or_else(|e| panic!("{e}"))
+    Scenario::load(&path.display().to_string(), &[]).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn ask(c: &mut Core, line: &str) -> String {
@@ -97,7 +98,7 @@ fn commissioning_from_the_console_identifies_the_motor_and_saves() {
         "err commissioning: x aborts it"
     );
     assert_eq!(ask(&mut c, "save"), "err commissioning: x aborts it");
-    let lines = run_until(&mut c, &["commission done", "err commission"], 400.0);
+    let lines = run_until(&mut c, &["commission done", "commission failed"], 400.0);
     eprintln!("{}", lines.join("\n"));
     let stages: Vec<&str> = lines
         .iter()
@@ -127,7 +128,7 @@ fn commissioning_from_the_console_identifies_the_motor_and_saves() {
     let host = commission::run(&sc).unwrap().outcome.unwrap();
     for (key, want, tol) in [
         ("r_s", host.motor.r_s, 0.01),
-        ("l_sigma", host.standstill.l_sigma, 0.01),
+        ("l_sigma", host.rated_flux.l_sigma, 0.01),
         ("r_r", host.motor.r_r, 0.01),
         ("l_m", host.motor.l_m, 0.01),
     ] {
@@ -175,6 +176,42 @@ fn field_text<'a>(line: &'a str, key: &str, unit: &str) -> &'a str {
 }
 
 #[test]
+fn the_scenarios_load_turns_the_shaft_only_while_the_drive_runs() {
+    // Idle for 6 s on krause-3hp's commission scenario: its load steps to
+    // 8.3 N·m at 2 s of a run, not of the board's time.
+    let sc = scenario();
+    let mut c = Core::new(&case_of(&sc)).unwrap();
+    let lines = run_until(&mut c, &["fault"], 6.0);
+    assert!(lines.is_empty(), "{lines:?}");
+    assert_eq!(c.drive().mode(), Mode::Idle);
+    assert!(c.plant_speed().abs() < 1e-6, "{}", c.plant_speed());
+
+    // The paper's speed steps (a drive tuned for its motor; 10 N·m from
+    // 0.65 s): idle for 2 s, no load and the shaft stays; in a run the load
+    // comes on 0.65 s after the start; stopped, it is off again.
+    let sc = Scenario::load("speed-steps", &[]).unwrap();
+    let mut c = Core::new(&case_of(&sc)).unwrap();
+    run_until(&mut c, &["fault"], 2.0);
+    assert_eq!(c.load_torque(), 0.0);
+    assert!(c.plant_speed().abs() < 1e-6, "{}", c.plant_speed());
+    assert_eq!(ask(&mut c, "r s 60"), "ok");
+    assert_eq!(ask(&mut c, "m speed"), "ok");
+    run_until(&mut c, &["fault"], 0.6);
+    assert_eq!(c.load_torque(), 0.0, "0.6 s into the run");
+    let lines = run_until(&mut c, &["fault"], 1.4);
+    assert!(lines.is_empty(), "{lines:?}");
+    assert_eq!(c.load_torque(), 10.0, "2 s into the run");
+    assert_eq!(c.drive().mode(), Mode::Speed);
+    assert!((c.plant_speed() - 60.0).abs() < 2.0, "{}", c.plant_speed());
+    assert_eq!(ask(&mut c, "x"), "ok");
+    run_until(&mut c, &["fault"], 0.01);
+    assert_eq!(c.load_torque(), 0.0, "stopped");
+    // The shaft coasts down, not driven backwards.
+    run_until(&mut c, &["fault"], 3.0);
+    assert!(c.plant_speed() >= -1e-3, "{}", c.plant_speed());
+}
+
+#[test]
 fn an_open_phase_stops_the_dc_levels_with_the_drive_idle() {
     let sc = scenario();
     let mut c = Core::new(&case_of(&sc)).unwrap();
@@ -183,10 +220,10 @@ fn an_open_phase_stops_the_dc_levels_with_the_drive_idle() {
     set_nameplate(&mut c, &sc);
     let before = ask(&mut c, "g motor.r_s");
     assert!(ask(&mut c, "m commission").starts_with("ok commission"));
-    let lines = run_until(&mut c, &["err commission", "commission done"], 120.0);
+    let lines = run_until(&mut c, &["commission failed", "commission done"], 120.0);
     let last = lines.last().unwrap();
     assert!(
-        last.starts_with("err commission dc-levels: phases b and c do not share the current"),
+        last.starts_with("commission failed dc-levels: phases b and c do not share the current"),
         "{lines:?}"
     );
     assert!(

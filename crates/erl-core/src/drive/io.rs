@@ -68,7 +68,9 @@ pub struct Telemetry {
     pub i_dq: Dq,
     /// Current references (A).
     pub i_dq_ref: Dq,
-    /// Realized stator voltage in the controller's frame (V).
+    /// Realized stator voltage in the controller's frame (V); while a
+    /// standstill or encoder commissioning stage runs, the stationary
+    /// frame's (d = α along phase a, q = β).
     pub u_dq: Dq,
     /// Voltage reference before the modulator's limit (V).
     pub u_dq_ref: Dq,

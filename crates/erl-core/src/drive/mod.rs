@@ -76,7 +76,6 @@ use crate::fault::{Fault, FaultKind, Trip};
 use crate::irfoc::FluxState;
 use crate::math;
 use crate::time::Instant;
-#[cfg(feature = "sim")]
 use crate::transforms::Dq;
 
 /// Why a command was refused. Nothing changes when a command is refused.
@@ -216,12 +215,17 @@ impl Drive {
     pub fn telemetry(&self) -> Telemetry {
         let st = &self.st;
         let r = &st.rec;
+        // A commissioning stage's voltage is stationary-frame (α, β).
+        let u_dq = match st.commission {
+            Some(_) => Dq::new(st.commission_v[0].alpha, st.commission_v[0].beta),
+            None => st.v_applied,
+        };
         Telemetry {
             mode: st.mode.code(),
             i_abc: r.i_abc,
             i_dq: r.i_dq,
             i_dq_ref: r.i_dq_ref,
-            u_dq: st.v_applied,
+            u_dq,
             u_dq_ref: r.u_dq_ref,
             u_saturated: st.v_saturated,
             u_dc: r.u_dc,

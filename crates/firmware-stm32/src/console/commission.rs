@@ -14,8 +14,8 @@
 //! - Unsolicited lines: `commission stage <stage>` when the stage changes;
 //!   at the end `commission motor …`, `commission mechanics …` and
 //!   `commission done …` (the designed settings are then in use; `save`
-//!   writes them with the nameplate), or `err commission <stage>: <reason>`
-//!   (inverter off, the previous settings back). Numbers through
+//!   writes them with the nameplate), or `commission failed <stage>:
+//!   <reason>` (inverter off, the previous settings back). Numbers through
 //!   [`crate::fmt`]'s [`Sci`]/[`Fixed`], never `core`'s float formatting.
 
 use erl_core::commission::Stage;
@@ -62,9 +62,11 @@ enum Outcome {
     Failed(SequenceError),
 }
 
-/// `err commission <stage>: <reason>`.
-fn failure(out: &mut OutLine, e: &SequenceError) {
-    put!(out, "err commission ", e.stage().name(), ": ");
+/// `<lead><stage>: <reason>`: the reply `err commission …` to a refused
+/// `m commission`, or the unsolicited `commission failed …` of a stop (a
+/// line no client can take for the reply to its own request).
+fn failure(out: &mut OutLine, lead: &str, e: &SequenceError) {
+    put!(out, lead, e.stage().name(), ": ");
     match *e {
         SequenceError::Stage(id) => {
             put!(out, id.reason.text(), " (value ", Sci(id.value), ")");
@@ -148,7 +150,7 @@ impl Console {
             levels: LEVELS,
         };
         match Sequence::new(settings) {
-            Err(err) => failure(out, &err),
+            Err(err) => failure(out, "err commission ", &err),
             Ok(seq) => {
                 let seq = seq.keeping_board_settings(&self.settings);
                 drive.commissioning(|c| c.start(seq));
@@ -210,7 +212,7 @@ impl Console {
                 self.settings = c.design.settings;
                 Outcome::Done {
                     r_s: c.motor.r_s,
-                    l_sigma: c.standstill.l_sigma,
+                    l_sigma: c.rated_flux.l_sigma,
                     r_r: c.motor.r_r,
                     l_m: c.motor.l_m,
                     psi: c.motor.psi_r_ref,
@@ -251,7 +253,7 @@ impl Console {
         let line = self.report.printed;
         self.report.printed += 1;
         match (outcome, line) {
-            (Outcome::Failed(e), 0) => failure(out, &e),
+            (Outcome::Failed(e), 0) => failure(out, "commission failed ", &e),
             (
                 Outcome::Done {
                     r_s,
