@@ -13,6 +13,12 @@
 //! stream frames ([`firmware_stm32::stream`]) go out after the period they
 //! record.
 //!
+//! The sensors' noise is drawn from the scenario's seed again when a
+//! commissioning starts: a commissioning on the virtual board identifies
+//! the same motor whenever it is started, and sees the noise `host-sim
+//! commission` sees from its first period (the identification's own
+//! repeatability under other noise draws is measured there, not here).
+//!
 //! The board's settings store is RAM ([`firmware_stm32::store::model`]'s
 //! flash, told whether the inverter is on): `save` and `load` work as on
 //! the board and are forgotten when it stops. Commissioning (`m commission`)
@@ -42,7 +48,7 @@ use closed_loop::board::{HostBoard, SimBoard};
 use closed_loop::case::{Start, Step};
 use closed_loop::faulty::FaultyBoard;
 use erl_core::hal::{apply, read_measurements};
-use erl_core::{Drive, Instant};
+use erl_core::{Drive, Instant, Mode};
 use firmware_stm32::commission::{Commissioning, WithCommissioning, evaluate_pending};
 use firmware_stm32::console::{Console, LoopLoad};
 use firmware_stm32::profile::{BoardProfile, STEVAL_IHM023V3};
@@ -61,8 +67,14 @@ pub const TRIP_PERIODS: u32 = 10;
 /// The scenario as the virtual board's case: the only place that reads
 /// host-sim's scenario types. The board starts as a real one does, at rest,
 /// unmagnetized and idle, whatever the scenario's start; the scenario's
-/// reference is not used (the client sends references); its load profile
-/// applies in board time; its parameter events are not applied.
+/// reference is not used (the client sends references); its parameter
+/// events are not applied. Its load profile is the load of a *run*: its
+/// clock starts each time the drive enters speed or position control, and
+/// while the drive is in any other mode (idle, calibrating, magnetizing,
+/// commissioning, faulted) the shaft carries no load torque (the load's
+/// speed-proportional terms, which only brake, stay). An idle drive is
+/// never spun into a fault by the scenario's own load, and commissioning
+/// sees the shaft free, as `host-sim commission` runs it.
 pub fn case_of(sc: &Scenario) -> HostCase {
     let mut case = sc.case.clone();
     case.start = Start::Rest;
@@ -93,6 +105,11 @@ pub struct Core {
     load_now: f64,
     load_k1: f64,
     load_k2: f64,
+    /// The period the present run (speed or position control) started.
+    run_since: Option<u64>,
+    /// The scenario's seed, and whether a commissioning ran last period.
+    seed: u64,
+    commissioning_seen: bool,
     /// Periods run.
     k: u64,
     line: Vec<u8>,
@@ -154,6 +171,9 @@ impl Core {
             load_now: f64::NAN,
             load_k1: case.plant.load.k1,
             load_k2: case.plant.load.k2,
+            run_since: None,
+            seed: case.seed,
+            commissioning_seen: false,
             k: 0,
             line: Vec::with_capacity(MAX_LINE),
             discarding: false,
@@ -191,6 +211,15 @@ impl Core {
     /// The plant's speed (rad/s).
     pub fn plant_speed(&self) -> f64 {
         self.board.host().plant.speed()
+    }
+
+    /// The load torque the plant carries now (N·m; see [`case_of`]).
+    pub fn load_torque(&self) -> f64 {
+        if self.load_now.is_nan() {
+            0.0
+        } else {
+            self.load_now
+        }
     }
 
     /// A client went away: a partial line is dropped, nothing else changes.
@@ -275,10 +304,9 @@ impl Core {
     /// Runs one control period; its stream frame, fault report and
     /// telemetry line go to `out`.
     pub fn step(&mut self, out: &mut Vec<u8>) {
-        let t = self.k as f64 * self.t_s;
         let now = Instant::from_nanos(self.k * self.t_s_ns);
         self.board.host_mut().now = now;
-        let t_l = self.load_value(t);
+        let t_l = self.run_load();
         if t_l != self.load_now {
             let _ = self.board.host_mut().plant.set_load(LoadTorque {
                 t0: t_l,
@@ -291,6 +319,7 @@ impl Core {
         // break input is active for the trip's periods.
         self.board.comparator = (self.trip_left > 0).then_some(f64::NEG_INFINITY);
         self.trip_left = self.trip_left.saturating_sub(1);
+
         let wall = WallClock::now();
         let m = read_measurements(&mut self.board, now);
         let outcome = self.drive.step(&m);
@@ -303,6 +332,15 @@ impl Core {
         self.load_meter.max = self.load_meter.max.max(cycles);
         // The firmware's periodic commissioning task, after the loop.
         self.commissioning.poll(&mut self.drive);
+        // A commissioning sees the sensors' noise from the scenario's seed
+        // on from the period its first stage runs, as `host-sim commission`
+        // does from its first period: the same identification whenever it
+        // is started.
+        let commissioning = self.commissioning.is_active();
+        if commissioning && !self.commissioning_seen {
+            self.board.host_mut().rng = im_plant::Rng::new(self.seed);
+        }
+        self.commissioning_seen = commissioning;
         let mut frame = [0u8; MAX_FRAME];
         let n = self
             .console
@@ -334,6 +372,26 @@ impl Core {
             self.next_telemetry_ms = t_ms + (1000 / u64::from(hz)).max(1);
             Console::telemetry(&mut self.drive, t_ms, &mut line);
             send(out, &line);
+        }
+    }
+
+    /// The load torque of this period: the profile at the run's time while
+    /// the drive runs, none otherwise (see [`case_of`]).
+    fn run_load(&mut self) -> f64 {
+        // The mechanical stage runs the speed loop too: not a run.
+        let running = matches!(self.drive.mode(), Mode::Speed | Mode::Position)
+            && !self.commissioning.is_active();
+        match (running, self.run_since) {
+            (true, None) => {
+                self.run_since = Some(self.k);
+                self.load_at = 0;
+            }
+            (false, Some(_)) => self.run_since = None,
+            _ => {}
+        }
+        match self.run_since {
+            Some(k0) => self.load_value((self.k - k0) as f64 * self.t_s),
+            None => 0.0,
         }
     }
 
