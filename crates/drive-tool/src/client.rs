@@ -1,5 +1,6 @@
 //! The protocol client: checksummed requests, replies told apart from
-//! unsolicited lines (`fault …`, `T …`) and from binary stream frames.
+//! unsolicited lines (`fault …`, `T …`, `commission …`) and from binary
+//! stream frames.
 
 use std::collections::VecDeque;
 use std::fmt;
@@ -185,6 +186,12 @@ pub struct Client {
     pub telemetry: VecDeque<String>,
     /// Stream records, oldest first.
     pub records: VecDeque<Record>,
+    /// `commission …` lines (a commissioning's stages, result or stop),
+    /// oldest first, each with the number of stream records received
+    /// before it (where it falls in the stream).
+    pub commission: VecDeque<(String, u64)>,
+    /// Stream records received since the client connected.
+    pub records_received: u64,
     /// The wait for a reply.
     pub timeout: Duration,
     counters: Counters,
@@ -201,6 +208,8 @@ impl Client {
             faults: VecDeque::new(),
             telemetry: VecDeque::new(),
             records: VecDeque::new(),
+            commission: VecDeque::new(),
+            records_received: 0,
             timeout: TIMEOUT,
             counters: Counters::default(),
             corrupt_next: false,
@@ -237,6 +246,9 @@ impl Client {
                         self.faults.push_back(plain.to_string());
                     } else if plain.starts_with("T ") {
                         self.telemetry.push_back(line);
+                    } else if plain.starts_with("commission ") {
+                        self.commission
+                            .push_back((plain.to_string(), self.records_received));
                     } else if plain == "ok" || plain.starts_with("ok ") || plain.starts_with("err")
                     {
                         self.replies.push_back(line);
@@ -244,7 +256,10 @@ impl Client {
                         self.counters.stray_lines += 1;
                     }
                 }
-                Some(Item::Record(r)) => self.records.push_back(r),
+                Some(Item::Record(r)) => {
+                    self.records_received += 1;
+                    self.records.push_back(r);
+                }
                 Some(Item::BadFrame(_)) => self.counters.bad_frames += 1,
                 None => {}
             }

@@ -98,3 +98,40 @@ pub fn stop_after_interrupt(client: &mut Client) -> Result<(), String> {
         Err(e) => Err(format!("interrupted, and the stop request failed: {e}")),
     }
 }
+
+/// `start commission`: starts a commissioning with the nameplate the board
+/// holds and passes the console's `commission …` and `fault …` lines
+/// through as they come, until it ends; a stop or Ctrl-C (which aborts it)
+/// is an error. `erl-drive commission` is the same with the nameplate,
+/// progress bars and the result's table.
+pub fn start_commission(
+    client: &mut Client,
+    baud: Option<u32>,
+    interrupted: &AtomicBool,
+) -> Result<(), String> {
+    let feed = crate::feed::open(client, None, baud).map_err(|e| e.to_string())?;
+    let r = start(client, StartMode::Commission);
+    let r = match r {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = crate::feed::close(client, feed);
+            return Err(e);
+        }
+    };
+    println!("{r}");
+    let followed = crate::commission::follow(client, feed, interrupted, false, &mut |e| {
+        if let crate::commission::Event::Line(l) = e {
+            println!("{l}");
+        }
+    });
+    let _ = crate::feed::close(client, feed);
+    match followed?.end {
+        crate::commission::End::Done(_) => Ok(()),
+        crate::commission::End::Failed { stage, reason } => Err(format!(
+            "commissioning stopped in {stage}: {reason} (inverter off, the previous settings in use)"
+        )),
+        crate::commission::End::Aborted { stage, reply } => Err(format!(
+            "interrupted in {stage}: `x` answered `{reply}`, inverter off, the previous settings in use"
+        )),
+    }
+}

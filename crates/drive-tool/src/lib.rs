@@ -7,12 +7,14 @@
 //!   [`feed::record`];
 //! - [`csv`]: recordings in host-sim's column names, and its figure;
 //! - [`watch`]: the terminal dashboard;
+//! - [`commission`]: commissioning through the board, followed to its end;
 //! - [`commands`]: the CLI's commands over a [`client::Client`].
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod client;
 pub mod commands;
+pub mod commission;
 pub mod csv;
 pub mod feed;
 pub mod watch;

@@ -10,9 +10,10 @@ use std::time::Duration;
 use clap::{Parser, Subcommand};
 use drive_tool::client::Client;
 use drive_tool::commands::{self, StartMode};
+use drive_tool::commission::{self, End, output, plate};
 use drive_tool::feed::{self, Feed};
 use drive_tool::{csv, watch};
-use firmware_stm32::params::ParamId;
+use firmware_stm32::params::Path;
 
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
@@ -85,8 +86,52 @@ enum Cmd {
         /// `clear`.
         action: Option<FaultAction>,
     },
+    /// Identify the motor from its nameplate and design the drive, with a
+    /// progress bar per stage
+    ///
+    /// Then the identified set as a table. The nameplate from --from and/or
+    /// the flags (a flag overrides the file); with neither, the one the
+    /// board holds. Ctrl-C aborts: inverter off, the settings in use before
+    /// it kept. Exits non-zero, with the console's reason, on any refusal
+    /// or stop.
+    Commission {
+        /// A motor.toml (as `host-sim commission` writes it) or a
+        /// commission scenario: its [nameplate].
+        #[arg(long)]
+        from: Option<PathBuf>,
+        /// Rated shaft power (W).
+        #[arg(long)]
+        power: Option<f64>,
+        /// Rated voltage, line to line (V RMS).
+        #[arg(long)]
+        voltage: Option<f64>,
+        /// Rated current (A RMS).
+        #[arg(long)]
+        current: Option<f64>,
+        /// Rated frequency (Hz).
+        #[arg(long)]
+        frequency: Option<f64>,
+        /// Rated speed (rpm).
+        #[arg(long)]
+        speed: Option<f64>,
+        /// Write the result to the board's flash (`save`) when it succeeds.
+        #[arg(long)]
+        save: bool,
+        /// Write commission.json (host-sim's format) here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Record the stream into this folder: commission.csv and a figure
+        /// per stage.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Stream every n-th control period (default: what the link carries).
+        #[arg(long)]
+        every: Option<u16>,
+    },
     /// Write the parameters to the board's flash.
     Save,
+    /// Bring back the parameters saved in the board's flash (`load`).
+    Recall,
     /// The current loop's load (CPU cycles).
     Load,
     /// Record telemetry to CSV (host-sim's column names).
@@ -151,14 +196,80 @@ fn main() -> ExitCode {
     }
 }
 
-fn param(name: &str) -> Result<ParamId, String> {
-    ParamId::from_name(name.as_bytes()).ok_or_else(|| {
+fn param(name: &str) -> Result<Path, String> {
+    Path::from_name(name.as_bytes()).ok_or_else(|| {
         format!("unknown parameter `{name}` (erl-drive params lists them; no request was sent)")
     })
 }
 
 fn baud_of(port: &str, baud: u32) -> Option<u32> {
     (!port.starts_with("tcp:")).then_some(baud)
+}
+
+/// The plate of `--from` and the flags (a flag overrides the file), and
+/// where it came from; `None` when neither is given (the board's own).
+fn nameplate(
+    from: Option<&std::path::Path>,
+    flags: [Option<f64>; 5],
+) -> Result<(Option<plate::Plate>, String), String> {
+    let base = from.map(plate::from_file).transpose()?;
+    let source = from.map_or("the command line".to_string(), |p| p.display().to_string());
+    if base.is_none() && flags.iter().all(Option::is_none) {
+        return Ok((None, "the board's nameplate".into()));
+    }
+    let mut v = base.map(|p| p.values()).unwrap_or([f64::NAN; 5]);
+    for (k, f) in flags.iter().enumerate() {
+        if let Some(x) = f {
+            v[k] = *x;
+        }
+    }
+    if let Some(k) = v.iter().position(|x| x.is_nan()) {
+        return Err(format!(
+            "--{} missing: give all five of --power --voltage --current --frequency --speed, or --from a motor.toml",
+            plate::FIELDS[k]
+        ));
+    }
+    let p = plate::Plate::from_values(v);
+    p.validate()?;
+    Ok((Some(p), source))
+}
+
+fn run_commission(
+    c: &mut Client,
+    opts: &commission::Options,
+    save: bool,
+    json: Option<&std::path::Path>,
+    record: Option<&std::path::Path>,
+) -> Result<(), String> {
+    let mut progress = output::Progress::new(opts.plate);
+    eprintln!("commissioning from {} (Ctrl-C aborts)", opts.source);
+    let run = commission::run(c, opts, &INTERRUPTED, &mut |e| progress.show(e))?;
+    print!("{}", output::table(&run));
+    if let Some(path) = json {
+        output::write_json(path, &output::report(&run, &opts.source))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(dir) = record {
+        for f in output::record(&run, dir)? {
+            println!("wrote {f}");
+        }
+    }
+    match &run.followed.end {
+        End::Done(_) if save => {
+            println!("{}", commands::save(c)?);
+            Ok(())
+        }
+        End::Done(_) => {
+            println!("the designed settings are in use, not saved (erl-drive save keeps them)");
+            Ok(())
+        }
+        End::Failed { stage, reason } => Err(format!(
+            "commissioning stopped in {stage}: {reason} (inverter off, the previous settings in use)"
+        )),
+        End::Aborted { stage, .. } => Err(format!(
+            "interrupted in {stage}: commissioning aborted (x), inverter off, the previous settings in use"
+        )),
+    }
 }
 
 fn real_main() -> Result<(), String> {
@@ -189,7 +300,7 @@ fn real_main() -> Result<(), String> {
         Cmd::Get { param: p } => say(c.request(&format!("g {}", param(&p)?.name()))),
         Cmd::Set { param: p, value } => say(c.request(&format!("s {} {value}", param(&p)?.name()))),
         Cmd::Params => {
-            for p in ParamId::ALL {
+            for p in Path::all() {
                 let v = c
                     .request(&format!("g {}", p.name()))
                     .map_err(|e| e.to_string())?;
@@ -202,6 +313,10 @@ fn real_main() -> Result<(), String> {
             }
             Ok(())
         }
+        Cmd::Start {
+            mode: StartMode::Commission,
+            detach: false,
+        } => commands::start_commission(c, baud, &INTERRUPTED),
         Cmd::Start { mode, detach } => {
             let r = commands::start(c, mode)?;
             println!("{r}");
@@ -210,6 +325,29 @@ fn real_main() -> Result<(), String> {
             } else {
                 commands::hold(c, &INTERRUPTED)
             }
+        }
+        Cmd::Commission {
+            from,
+            power,
+            voltage,
+            current,
+            frequency,
+            speed,
+            save,
+            json,
+            record,
+            every,
+        } => {
+            let flags = [power, voltage, current, frequency, speed];
+            let (plate, source) = nameplate(from.as_deref(), flags)?;
+            let opts = commission::Options {
+                plate,
+                source,
+                every,
+                baud,
+                keep: record.is_some(),
+            };
+            run_commission(c, &opts, save, json.as_deref(), record.as_deref())
         }
         Cmd::Ref { value, position } => {
             let kind = if position { "p" } else { "s" };
@@ -221,6 +359,7 @@ fn real_main() -> Result<(), String> {
             action: Some(FaultAction::Clear),
         } => say(c.request("f clear")),
         Cmd::Save => commands::save(c).map(|r| println!("{r}")),
+        Cmd::Recall => say(c.request("load")),
         Cmd::Load => say(c.request("l")),
         Cmd::Record {
             seconds,

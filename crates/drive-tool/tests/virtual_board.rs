@@ -2,13 +2,15 @@
 //! code on a simulated board, reached the way a user reaches the real one.
 //! Every wait is bounded; every check is on content, not on timing.
 
+mod common;
+
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
-use std::path::PathBuf;
 use std::process::Command;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
+use common::{scratch, target, tool};
 use drive_tool::client::{Client, ClientError};
 use drive_tool::commands::{self, StartMode};
 use drive_tool::{csv, feed};
@@ -21,36 +23,10 @@ fn board(speed_up: f64) -> tcp::Running {
     tcp::start(core, "127.0.0.1:0", speed_up).unwrap()
 }
 
-fn target(b: &tcp::Running) -> String {
-    format!("tcp:{}", b.addr)
-}
-
 fn client(b: &tcp::Running) -> Client {
     let mut c = Client::connect(&target(b), 0).unwrap();
     c.timeout = Duration::from_secs(10);
     c
-}
-
-fn tool(b: &tcp::Running, args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_erl-drive"))
-        .arg("--port")
-        .arg(target(b))
-        .arg("--timeout")
-        .arg("10")
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("drive-tool-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 /// Pumps until `done` holds, at most `secs` of wall time.

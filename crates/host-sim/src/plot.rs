@@ -19,6 +19,18 @@ pub struct Series {
     pub width: u32,
 }
 
+impl Series {
+    /// A 1-px line in the palette's `k`-th colour.
+    pub fn line(label: &str, k: usize, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            label: label.into(),
+            color: PALETTE[k % PALETTE.len()],
+            points,
+            width: 1,
+        }
+    }
+}
+
 /// One panel.
 pub struct Panel {
     /// Title above the panel.
@@ -27,6 +39,17 @@ pub struct Panel {
     pub y_label: String,
     /// Lines.
     pub series: Vec<Series>,
+}
+
+impl Panel {
+    /// A panel of `series` titled `title`, its y axis labelled `y`.
+    pub fn new(title: &str, y: &str, series: Vec<Series>) -> Self {
+        Self {
+            title: title.into(),
+            y_label: y.into(),
+            series,
+        }
+    }
 }
 
 /// Colours for series, distinguishable and print-friendly.

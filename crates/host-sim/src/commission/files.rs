@@ -10,7 +10,7 @@ use erl_core::drive::InverterCompensation;
 
 use super::report::Report;
 use super::{Run, Sample};
-use crate::plot::{PALETTE, Panel, Series, render};
+use crate::plot::{Panel, Series, render};
 use crate::scenario::Scenario;
 
 fn write(path: &Path, text: &str) -> Result<(), String> {
@@ -186,20 +186,11 @@ fn stage_rows(run: &Run, stages: &[Stage]) -> Vec<Sample> {
 }
 
 fn line(label: &str, k: usize, points: Vec<(f64, f64)>) -> Series {
-    Series {
-        label: label.into(),
-        color: PALETTE[k % PALETTE.len()],
-        points,
-        width: 1,
-    }
+    Series::line(label, k, points)
 }
 
 fn panel(title: &str, y: &str, series: Vec<Series>) -> Panel {
-    Panel {
-        title: title.into(),
-        y_label: y.into(),
-        series,
-    }
+    Panel::new(title, y, series)
 }
 
 fn figures(sc: &Scenario, run: &Run, dir: &Path) -> Result<(), String> {

@@ -602,7 +602,7 @@ fn duty_table(results: &[MotorResult], decades: &[&str]) -> String {
 pub fn csv(results: &[MotorResult]) -> String {
     let mut out = String::from(
         "index,power_w,voltage_v,frequency_hz,poles,current_a,speed_rpm,tau_r_s,j_kgm2,verdict,\
-         seconds,i_peak_ratio,i_peak_stage,e_r_s,e_l_sigma,e_r_r,e_l_m,e_j,\
+         seconds,dc_levels_s,encoder_s,mechanics_s,i_peak_ratio,i_peak_stage,e_r_s,e_l_sigma,e_r_r,e_l_m,e_j,\
          speed_overshoot,speed_sse,flux_pct,pos_overshoot_rad,pos_error_rad,\
          warming_33_flux_pct,warming_67_flux_pct,cold_flux_pct,weakened_held,weakened_i_ratio,reason\n",
     );
@@ -616,8 +616,15 @@ pub fn csv(results: &[MotorResult]) -> String {
             Verdict::Failed(e) => ("failed", e.clone()),
         };
         let d = r.duties.as_ref();
+        let stage_s = |st: Stage| -> f64 {
+            r.stage_seconds
+                .iter()
+                .filter(|(s, _)| *s == st)
+                .map(|(_, t)| t)
+                .sum()
+        };
         out += &format!(
-            "{},{:.1},{},{},{},{},{},{:.4},{:.6e},{},{:.2},{:.4},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"\n",
+            "{},{:.1},{},{},{},{},{},{:.4},{:.6e},{},{:.2},{:.2},{:.2},{:.2},{:.4},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"\n",
             r.index,
             p.power,
             p.voltage,
@@ -629,6 +636,9 @@ pub fn csv(results: &[MotorResult]) -> String {
             r.motor.j,
             verdict,
             r.seconds,
+            stage_s(Stage::DcLevels),
+            stage_s(Stage::Encoder),
+            stage_s(Stage::Mechanics),
             r.i_peak_ratio.0,
             r.i_peak_ratio.1.name(),
             opt(r.errors[0]),
