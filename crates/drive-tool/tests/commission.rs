@@ -232,10 +232,18 @@ fn ctrl_c_mid_stage_aborts_with_the_inverter_off_and_the_settings_kept() {
     let sc = scenario("krause-3hp");
     // Slow enough that the DC levels last seconds of wall time.
     let b = board(&sc, 2.0);
-    let kept: Vec<String> = ["motor.r_s", "motor.l_m", "speed.k_omega"]
-        .iter()
-        .map(|p| get(&b, p))
-        .collect();
+    // Every setting (`params`, the nameplate aside: the tool sends the
+    // plate before it starts).
+    let settings = |b: &tcp::Running| -> Vec<String> {
+        let (ok, out, err) = tool(b, &["params"]);
+        assert!(ok, "{err}");
+        out.lines()
+            .filter(|l| !l.starts_with("nameplate."))
+            .map(str::to_string)
+            .collect()
+    };
+    let kept = settings(&b);
+    assert_eq!(kept.len(), firmware_stm32::params::ParamId::ALL.len());
     let mut child = Command::new(env!("CARGO_BIN_EXE_erl-drive"))
         .args(["--port", &target(&b), "--timeout", "10", "commission"])
         .args(["--from", &scenario_path("krause-3hp").display().to_string()])
@@ -291,11 +299,7 @@ fn ctrl_c_mid_stage_aborts_with_the_inverter_off_and_the_settings_kept() {
         );
     }
     drop(c);
-    let now: Vec<String> = ["motor.r_s", "motor.l_m", "speed.k_omega"]
-        .iter()
-        .map(|p| get(&b, p))
-        .collect();
-    assert_eq!(now, kept);
+    assert_eq!(settings(&b), kept);
 }
 
 #[test]
