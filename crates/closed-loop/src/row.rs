@@ -6,7 +6,7 @@ use erl_core::Drive;
 use crate::board::HostBoard;
 
 /// The CSV columns of a drive run, in order (SI units).
-pub const COLUMNS: [&str; 29] = [
+pub const COLUMNS: [&str; 30] = [
     "t",
     "speed_ref",
     "speed",
@@ -36,6 +36,7 @@ pub const COLUMNS: [&str; 29] = [
     "u_dc",
     "mode",
     "r_r_est",
+    "r_r_gate",
 ];
 
 /// One control period, as written to the CSV.
@@ -92,12 +93,14 @@ pub struct Row {
     pub mode: u8,
     /// The controller's rotor-resistance estimate R̂_r (Ω).
     pub r_r_est: f64,
+    /// The adaptation's gate code (erl-core's `MrasGate`: 0 adapting).
+    pub r_r_gate: u8,
 }
 
 impl Row {
     /// The row from its values in [`COLUMNS`] order (the inverse of
     /// [`Row::values`]; the mode is rounded back to its code).
-    pub fn from_values(v: &[f64; 29]) -> Self {
+    pub fn from_values(v: &[f64; 30]) -> Self {
         Self {
             t: v[0],
             speed_ref: v[1],
@@ -124,11 +127,12 @@ impl Row {
             u_dc: v[26],
             mode: v[27] as u8,
             r_r_est: v[28],
+            r_r_gate: v[29] as u8,
         }
     }
 
     /// The values in [`COLUMNS`] order.
-    pub fn values(&self) -> [f64; 29] {
+    pub fn values(&self) -> [f64; 30] {
         [
             self.t,
             self.speed_ref,
@@ -159,6 +163,7 @@ impl Row {
             self.u_dc,
             self.mode as f64,
             self.r_r_est,
+            self.r_r_gate as f64,
         ]
     }
 }
@@ -228,5 +233,6 @@ pub fn record(t: f64, drive: &Drive, b: &HostBoard) -> Row {
         u_dc: b.plant.u_dc(),
         mode: tel.mode,
         r_r_est: tel.r_r_est as f64,
+        r_r_gate: tel.r_r_gate,
     }
 }

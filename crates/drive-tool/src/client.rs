@@ -388,6 +388,8 @@ pub struct Sample {
     pub t_l_est: f64,
     /// R̂_r (Ω).
     pub r_r_est: f64,
+    /// The adaptation's gate code (NaN from a text line).
+    pub r_r_gate: f64,
 }
 
 impl Sample {
@@ -412,6 +414,7 @@ impl Sample {
             u_dc: f(r.u_dc),
             t_l_est: f(r.t_l_est),
             r_r_est: f(r.r_r_est),
+            r_r_gate: f64::from(r.r_r_gate),
         }
     }
 
@@ -447,6 +450,7 @@ impl Sample {
             u_dc: v[9],
             t_l_est: v[10],
             r_r_est: v.get(11).copied().unwrap_or(nan),
+            r_r_gate: nan,
         })
     }
 }

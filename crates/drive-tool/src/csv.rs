@@ -19,7 +19,7 @@ use host_sim::sim::DriveRun;
 use crate::client::Sample;
 
 /// The columns of a recording, in order.
-pub const RECORD_COLUMNS: [&str; 19] = [
+pub const RECORD_COLUMNS: [&str; 20] = [
     "t",
     "speed_ref",
     "speed",
@@ -39,9 +39,10 @@ pub const RECORD_COLUMNS: [&str; 19] = [
     "mode",
     "load_torque_est",
     "r_r_est",
+    "r_r_gate",
 ];
 
-fn values(s: &Sample) -> [f64; 19] {
+fn values(s: &Sample) -> [f64; 20] {
     [
         s.t,
         s.omega_ref,
@@ -62,6 +63,7 @@ fn values(s: &Sample) -> [f64; 19] {
         s.mode as f64,
         s.t_l_est,
         s.r_r_est,
+        s.r_r_gate,
     ]
 }
 
@@ -76,7 +78,7 @@ pub fn write(path: &Path, samples: &[Sample]) -> Result<(), String> {
             if k > 0 {
                 line.push(',');
             }
-            if RECORD_COLUMNS[k] == "mode" {
+            if matches!(RECORD_COLUMNS[k], "mode" | "r_r_gate") && x.is_finite() {
                 line.push_str(&format!("{}", *x as u8));
             } else {
                 line.push_str(&format!("{x:.7e}"));
@@ -127,6 +129,10 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, String> {
         }
         if v[27].is_nan() {
             v[27] = 0.0;
+        }
+        // A recording without the adaptation's gate: read as off.
+        if v[29].is_nan() {
+            v[29] = 1.0;
         }
         rows.push(Row::from_values(&v));
     }

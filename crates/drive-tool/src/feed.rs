@@ -183,8 +183,8 @@ mod tests {
 
     #[test]
     fn decimation_keeps_the_stream_within_the_link() {
-        // 5 kHz control, worst-case 76-byte frames.
-        assert_eq!(MAX_FRAME, 76);
+        // 5 kHz control, worst-case 77-byte frames.
+        assert_eq!(MAX_FRAME, 77);
         assert_eq!(decimation_for(115_200, 2e-4), 42); // 119 records/s
         assert_eq!(decimation_for(921_600, 2e-4), 6); // 833 records/s
         assert_eq!(decimation_for(2_000_000, 2e-4), 3); // 1667 records/s

@@ -67,6 +67,15 @@ impl Dashboard {
     }
 }
 
+/// The adaptation gate's name of a sample's code (`None` when the feed
+/// does not carry it).
+fn gate_name(code: f64) -> Option<&'static str> {
+    if !code.is_finite() {
+        return None;
+    }
+    erl_core::adapt::MrasGate::from_code(code as u8).map(erl_core::adapt::MrasGate::name)
+}
+
 /// At most this many points per plotted series (the terminal has fewer
 /// cells than that anyway).
 const MAX_POINTS: usize = 600;
@@ -165,9 +174,15 @@ pub fn draw(f: &mut Frame, d: &Dashboard) {
             Span::raw(format!("{mode:<12}")),
             Span::styled("fault ", Style::default().add_modifier(Modifier::BOLD)),
             Span::styled(
-                d.fault.clone().unwrap_or_else(|| "none".into()),
+                format!("{:<16}", d.fault.clone().unwrap_or_else(|| "none".into())),
                 fault_style,
             ),
+            Span::raw(format!(
+                "R̂_r {}{}",
+                value(last.map(|s| s.r_r_est), "Ω"),
+                last.and_then(|s| gate_name(s.r_r_gate))
+                    .map_or(String::new(), |g| format!(" ({g})")),
+            )),
         ]),
         Line::from(format!(
             "Ω {}  Ω* {}  i_sd {}  i_sq {}",
@@ -367,7 +382,11 @@ mod tests {
             every: 5,
         });
         d.load = "last=2100 max=2600 budget=30600 cycles".into();
-        d.push((0..3000).map(|k| sample(k as f64 * 1e-3)));
+        d.push((0..3000).map(|k| {
+            let mut s = sample(k as f64 * 1e-3);
+            (s.r_r_est, s.r_r_gate) = (1.84, 6.0);
+            s
+        }));
         assert!(
             (2000..=2001).contains(&d.samples.len()),
             "the window keeps 2 s"
@@ -382,6 +401,7 @@ mod tests {
             "stream 1000 records/s, lost 0, bad frames 0",
             "Ω*   100.00 rad/s",
             "u_dc   300.00 V",
+            "R̂_r     1.84 Ω (low-current)",
             "load last=2100 max=2600",
             "q quit",
             "3.0 s",

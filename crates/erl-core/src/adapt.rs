@@ -48,7 +48,12 @@
 //! `settle` seconds (the filters then hold data of a valid stretch only).
 //! Otherwise the estimate is frozen: at no load the sensitivity is zero and
 //! the error is noise; at standstill Q is the product of small voltages and
-//! is dominated by the inverter's voltage error.
+//! is dominated by the inverter's voltage error. Each period says which
+//! condition holds it ([`MrasGate`], in the drive's telemetry), so a frozen
+//! estimate is never silent: a motor run where the method cannot see R_r
+//! (below its frequency or current floor) reads `LowFrequency` or
+//! `LowCurrent` for as long as it stays there, and the estimate moves again
+//! as soon as every condition holds for `settle` seconds.
 
 use crate::current::RotorTerms;
 use crate::error::{ParamError, positive, require};
@@ -255,9 +260,71 @@ pub struct Mras {
     delay_periods: u8,
 }
 
+/// What the MRAS did this period, or the first condition that froze it,
+/// in the order they are checked (the drive's `Telemetry::r_r_gate` is the
+/// code).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[repr(u8)]
+pub enum MrasGate {
+    /// The estimate moved (every condition held, the filters settled).
+    Adapting = 0,
+    /// Not running: adaptation off, or not in speed or position control.
+    #[default]
+    Off = 1,
+    /// The voltage is at the modulator's limit.
+    VoltageLimit = 2,
+    /// The speed loop is at its current limit (a torque-limited move).
+    CurrentLimit = 3,
+    /// The frame speed moves faster than `d_omega_max` (a transient).
+    Transient = 4,
+    /// |ω_s| below `omega_s_min`: the inverter's voltage error hides R_r.
+    LowFrequency = 5,
+    /// |i_sq| below `i_sq_min`: without load Q does not depend on R_r.
+    LowCurrent = 6,
+    /// |Q̂| below its floor.
+    LowReactive = 7,
+    /// Every condition holds; the filters are settling (`settle`).
+    Settling = 8,
+}
+
+impl MrasGate {
+    /// The gate's name in reports.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Adapting => "adapting",
+            Self::Off => "off",
+            Self::VoltageLimit => "voltage-limit",
+            Self::CurrentLimit => "current-limit",
+            Self::Transient => "transient",
+            Self::LowFrequency => "low-frequency",
+            Self::LowCurrent => "low-current",
+            Self::LowReactive => "low-reactive",
+            Self::Settling => "settling",
+        }
+    }
+
+    /// The gate of a telemetry code (`None` for an unknown one).
+    pub const fn from_code(code: u8) -> Option<Self> {
+        Some(match code {
+            0 => Self::Adapting,
+            1 => Self::Off,
+            2 => Self::VoltageLimit,
+            3 => Self::CurrentLimit,
+            4 => Self::Transient,
+            5 => Self::LowFrequency,
+            6 => Self::LowCurrent,
+            7 => Self::LowReactive,
+            8 => Self::Settling,
+            _ => return None,
+        })
+    }
+}
+
 /// The MRAS's state.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MrasState {
+    /// This period's gate: adapting, or why not.
+    pub gate: MrasGate,
     /// The estimate R̂_r (Ω).
     pub r_r: f32,
     /// The integral part R_i (Ω).
@@ -293,9 +360,12 @@ pub struct MrasInput {
     /// L_m·i_M(ψ̂_rd) (Wb), the flux model's `FluxState::psi_linear`:
     /// ψ̂_rd on a linear machine.
     pub psi_linear: f32,
-    /// The run conditions other than ω_s and i_sq hold (closed-loop mode,
-    /// voltage not saturated).
+    /// In speed or position control.
     pub enabled: bool,
+    /// The modulator limited the voltage.
+    pub v_saturated: bool,
+    /// The speed loop is at its current limit.
+    pub outer_limited: bool,
 }
 
 #[inline(always)]
@@ -363,22 +433,41 @@ impl Mras {
         let d_omega = x.omega_s - st.omega_s;
         st.omega_s += self.alpha * d_omega;
         st.d_omega += self.alpha * (d_omega - st.d_omega);
-        let valid = x.enabled
-            && math::abs(if self.filtered_gate {
-                st.d_omega
-            } else {
-                d_omega
-            }) <= self.d_omega_max
-            && math::abs(x.omega_s) >= self.omega_s_min
-            && math::abs(i_m.q) >= self.i_sq_min
-            && math::abs(st.q_hat) >= self.q_floor;
-        if !valid {
-            st.valid_steps = 0;
-            return false;
-        }
-        if st.valid_steps < self.settle_steps {
-            st.valid_steps += 1;
-            return false;
+        let lag = if self.filtered_gate {
+            st.d_omega
+        } else {
+            d_omega
+        };
+        let gate = if !x.enabled {
+            MrasGate::Off
+        } else if x.v_saturated {
+            MrasGate::VoltageLimit
+        } else if x.outer_limited {
+            MrasGate::CurrentLimit
+        } else if !(math::abs(lag) <= self.d_omega_max) {
+            MrasGate::Transient
+        } else if !(math::abs(x.omega_s) >= self.omega_s_min) {
+            MrasGate::LowFrequency
+        } else if !(math::abs(i_m.q) >= self.i_sq_min) {
+            MrasGate::LowCurrent
+        } else if !(math::abs(st.q_hat) >= self.q_floor) {
+            MrasGate::LowReactive
+        } else if st.valid_steps < self.settle_steps {
+            MrasGate::Settling
+        } else {
+            MrasGate::Adapting
+        };
+        st.gate = gate;
+        match gate {
+            MrasGate::Adapting => {}
+            MrasGate::Settling => {
+                st.valid_steps += 1;
+                return false;
+            }
+            _ => {
+                st.valid_steps = 0;
+                return false;
+            }
         }
         let e = (st.q - st.q_hat) / st.q_hat;
         let e = math::clamp_sym(e, 1.0);
@@ -432,6 +521,8 @@ mod tests {
             psi_rd: p.l_m * i_sd,
             psi_linear: p.l_m * i_sd,
             enabled: false,
+            v_saturated: false,
+            outer_limited: false,
         };
         for _ in 0..400 {
             c.step(&mut st, &x);
@@ -458,29 +549,79 @@ mod tests {
     }
 
     #[test]
-    fn it_is_frozen_without_load_speed_or_permission() {
+    fn it_is_frozen_without_load_speed_or_permission_and_says_why() {
         let (c, _) = mras();
         let mut st = c.initial();
         let r0 = st.r_r;
+        let run = |omega_s, i_sq| MrasInput {
+            i: Dq::new(6.19, i_sq),
+            v_new: Dq::new(-100.0, 300.0), // far from the model
+            omega_s,
+            psi_rd: 0.99,
+            psi_linear: 0.99,
+            enabled: true,
+            v_saturated: false,
+            outer_limited: false,
+        };
         let cases = [
-            (212.0f32, 0.5f32, true), // no load
-            (2.0, 7.0, true),         // near ω_s = 0
-            (212.0, 7.0, false),      // magnetizing or saturated
+            (run(212.0, 0.5), MrasGate::LowCurrent), // no load
+            (run(2.0, 7.0), MrasGate::LowFrequency), // near ω_s = 0
+            (
+                MrasInput {
+                    enabled: false,
+                    ..run(212.0, 7.0)
+                },
+                MrasGate::Off, // magnetizing
+            ),
+            (
+                MrasInput {
+                    v_saturated: true,
+                    ..run(212.0, 7.0)
+                },
+                MrasGate::VoltageLimit,
+            ),
+            (
+                MrasInput {
+                    outer_limited: true,
+                    ..run(212.0, 7.0)
+                },
+                MrasGate::CurrentLimit,
+            ),
         ];
-        for (omega_s, i_sq, enabled) in cases {
-            let x = MrasInput {
-                i: Dq::new(6.19, i_sq),
-                v_new: Dq::new(-100.0, 300.0), // far from the model
-                omega_s,
-                psi_rd: 0.99,
-                psi_linear: 0.99,
-                enabled,
-            };
+        for (x, why) in cases {
+            // A jump of the frame speed reads as a transient until the
+            // filter has followed it.
             for _ in 0..5000 {
                 assert!(!c.step(&mut st, &x));
+                assert!(matches!(st.gate, MrasGate::Transient) || st.gate == why);
             }
+            assert_eq!(st.gate, why);
             assert_eq!(st.r_r, r0);
         }
+        // Every condition held: settling for `settle`, then adapting.
+        let x = run(212.0, 7.0);
+        assert!(!c.step(&mut st, &x));
+        assert_eq!(st.gate, MrasGate::Settling);
+        let mut moved_after = None;
+        for k in 1..10_000 {
+            if c.step(&mut st, &x) {
+                moved_after = Some(k);
+                break;
+            }
+            assert_eq!(st.gate, MrasGate::Settling);
+        }
+        assert_eq!(st.gate, MrasGate::Adapting);
+        assert_eq!(moved_after, Some(c.settle_steps as usize));
+        // A frame-speed jump is a transient, and the settling starts over.
+        let jump = run(400.0, 7.0);
+        c.step(&mut st, &jump);
+        assert_eq!(st.gate, MrasGate::Transient);
+        assert_eq!(st.valid_steps, 0);
+        for code in 0..=8 {
+            let g = MrasGate::from_code(code).unwrap();
+            assert_eq!(g as u8, code, "{}", g.name());
+        }
+        assert_eq!(MrasGate::from_code(9), None);
     }
 
     #[test]
@@ -494,6 +635,8 @@ mod tests {
             psi_rd: 0.99,
             psi_linear: 0.99,
             enabled: true,
+            v_saturated: false,
+            outer_limited: false,
         };
         let mut last = st.r_r;
         for _ in 0..50_000 {

@@ -27,7 +27,7 @@ pub const TAG_RECORD: u8 = 0x01;
 
 /// The longest encoded record (tag, postcard bytes with the varint of `k`
 /// at its longest, CRC), before COBS.
-pub const MAX_PAYLOAD: usize = 1 + 5 + 1 + 16 * 4 + 2;
+pub const MAX_PAYLOAD: usize = 1 + 5 + 1 + 1 + 16 * 4 + 2;
 
 /// The longest frame on the wire: COBS adds one byte per 254 (one here),
 /// plus the two delimiters.
@@ -42,6 +42,9 @@ pub struct Record {
     pub k: u32,
     /// The drive's mode code (erl-core's `Mode::code`).
     pub mode: u8,
+    /// The rotor-resistance adaptation's gate (erl-core's `MrasGate` code:
+    /// 0 adapting, else why R̂_r is frozen).
+    pub r_r_gate: u8,
     /// Ω used by the controllers (rad/s).
     pub omega: f32,
     /// Ω* (rad/s).
@@ -82,6 +85,7 @@ impl Record {
         Self {
             k,
             mode: t.mode,
+            r_r_gate: t.r_r_gate,
             omega: t.omega,
             omega_ref: t.omega_ref,
             theta: t.theta,
@@ -357,6 +361,7 @@ mod tests {
         Record {
             k,
             mode: 3,
+            r_r_gate: 5,
             omega: 100.25,
             omega_ref: 100.0,
             theta: -1.5,

@@ -22,7 +22,7 @@ pub fn write_csv(path: &Path, rows: &[Row]) -> Result<(), String> {
             if k > 0 {
                 line.push(',');
             }
-            if COLUMNS[k] == "mode" {
+            if matches!(COLUMNS[k], "mode" | "r_r_gate") {
                 line.push_str(&format!("{}", *x as u8));
             } else {
                 line.push_str(&format!("{x:.7e}"));

@@ -3,6 +3,7 @@
 //! segments without load or at standstill, and the flux once the estimator
 //! had time to work.
 
+use erl_core::adapt::MrasGate;
 use serde::Serialize;
 
 use crate::scenario::Scenario;
@@ -54,6 +55,49 @@ pub struct FluxWindow {
     pub max_abs_flux_rq: f64,
 }
 
+/// The adaptation's gate over the loaded running (closed loop, load on).
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct GateShare {
+    /// The share of those periods with the estimate frozen (neither
+    /// adapting nor settling).
+    pub frozen_share: f64,
+    /// The most frequent reason it was frozen (erl-core's `MrasGate`
+    /// name), if it was.
+    pub main_reason: Option<&'static str>,
+}
+
+/// The gates of `rows` in closed loop with a load.
+pub fn gate_share(rows: &[Row]) -> Option<GateShare> {
+    let mut counts = [0usize; 9];
+    let mut n = 0usize;
+    for r in rows {
+        if (r.mode == 3 || r.mode == 4) && r.load_torque != 0.0 {
+            n += 1;
+            if let Some(c) = counts.get_mut(usize::from(r.r_r_gate)) {
+                *c += 1;
+            }
+        }
+    }
+    if n == 0 {
+        return None;
+    }
+    let running = [MrasGate::Adapting, MrasGate::Settling];
+    let frozen: usize = (0..9u8)
+        .filter_map(MrasGate::from_code)
+        .filter(|g| !running.contains(g))
+        .map(|g| counts[g as usize])
+        .sum();
+    let main_reason = (0..9u8)
+        .filter_map(MrasGate::from_code)
+        .filter(|g| !running.contains(g) && counts[*g as usize] > 0)
+        .max_by_key(|g| counts[*g as usize])
+        .map(MrasGate::name);
+    Some(GateShare {
+        frozen_share: frozen as f64 / n as f64,
+        main_reason,
+    })
+}
+
 /// The adaptation's metrics.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct RotorMetrics {
@@ -69,6 +113,8 @@ pub struct RotorMetrics {
     /// The flux from the time the drive has had 1 s of loaded running in
     /// closed loop, if it has.
     pub flux_after_loaded_second: Option<FluxWindow>,
+    /// The adaptation's gate over the loaded running, if there was any.
+    pub gates_loaded: Option<GateShare>,
 }
 
 /// The plant's R_r at `t` (Ω): the last event at or before `t`. For a
@@ -196,6 +242,7 @@ pub fn compute(sc: &Scenario, run: &DriveRun) -> RotorMetrics {
         worst_frozen_drift_pct,
         flux_after_event,
         flux_after_loaded_second,
+        gates_loaded: gate_share(rows),
     }
 }
 
@@ -208,6 +255,15 @@ pub fn lines(m: &RotorMetrics) -> String {
         "  R_r estimate: worst error at the end of a loaded segment {:.2} %, worst drift without load or at standstill {:.2} %",
         m.worst_loaded_error_pct, m.worst_frozen_drift_pct
     );
+    if let Some(g) = &m.gates_loaded {
+        let _ = writeln!(
+            s,
+            "  R_r estimate frozen {:.1} % of the loaded running{}",
+            100.0 * g.frozen_share,
+            g.main_reason
+                .map_or(String::new(), |r| format!(", mostly {r}"))
+        );
+    }
     for (name, w) in [
         ("0.3 s after the last plant change", &m.flux_after_event),
         ("after 1 s of loaded running", &m.flux_after_loaded_second),

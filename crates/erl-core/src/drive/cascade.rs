@@ -598,9 +598,9 @@ fn adapt_rotor(cfg: &DriveConfig, m: &Mras, st: &mut DriveState, f: &Feedback) {
         // Frozen also while the outer loop is at its current limit: a
         // torque-limited move sweeps the frame speed through zero under
         // full current, where the reactive power says little.
-        enabled: matches!(st.mode, Mode::Speed | Mode::Position)
-            && !st.v_saturated
-            && !st.outer_limited,
+        enabled: matches!(st.mode, Mode::Speed | Mode::Position),
+        v_saturated: st.v_saturated,
+        outer_limited: st.outer_limited,
     };
     if m.step(&mut st.adapt, &x) {
         cfg.flux

@@ -109,4 +109,8 @@ pub struct Telemetry {
     /// Rotor-resistance estimate R̂_r (Ω): the nominal R_r when the
     /// adaptation is off.
     pub r_r_est: f32,
+    /// The rotor-resistance adaptation's gate this period
+    /// ([`MrasGate`](crate::adapt::MrasGate) as its code): 0 adapting, or
+    /// why the estimate is frozen.
+    pub r_r_gate: u8,
 }

@@ -244,6 +244,12 @@ impl Drive {
             s_position: r.s_position,
             s_dq: r.s_dq,
             r_r_est: st.adapt.r_r,
+            // The last step's gate while the loops run; off otherwise (the
+            // MRAS does not step with the inverter off).
+            r_r_gate: match st.mode {
+                Mode::Speed | Mode::Position => st.adapt.gate as u8,
+                _ => crate::adapt::MrasGate::Off as u8,
+            },
         }
     }
 

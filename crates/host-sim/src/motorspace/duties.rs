@@ -181,16 +181,25 @@ fn scenario(tree: toml::Table) -> Result<Scenario, String> {
 }
 
 /// Runs an adaptation tree: the worst flux error from 1 s of loaded
-/// running (%), or the failure.
-fn adaptation(tree: toml::Table) -> Result<f64, String> {
+/// running (%) and what held the estimate over the loaded running (for the
+/// failure's words), or the failure.
+fn adaptation(tree: toml::Table) -> Result<(f64, String), String> {
     let sc = scenario(tree)?;
     let run = run_drive(&sc).map_err(|e| e.to_string())?;
     if let Some(f) = run.fault {
         return Err(format!("fault {f:?}"));
     }
     let rm = rotor_metrics::compute(&sc, &run);
+    let gates = rm.gates_loaded.map_or(String::new(), |g| {
+        format!(
+            " (R̂_r frozen {:.0} % of the loaded time{})",
+            100.0 * g.frozen_share,
+            g.main_reason
+                .map_or(String::new(), |r| format!(", mostly {r}"))
+        )
+    });
     rm.flux_after_loaded_second
-        .map(|w| w.max_error_pct)
+        .map(|w| (w.max_error_pct, gates))
         .ok_or_else(|| "never ran 1 s loaded".to_string())
 }
 
@@ -234,20 +243,20 @@ pub fn check(drive: &toml::Table, m: &Motor) -> (DutyFigures, Vec<String>) {
     for (k, fraction) in [1.0 / 3.0, 2.0 / 3.0].into_iter().enumerate() {
         let label = format!("warming at {:.0} % speed", 100.0 * fraction);
         match adaptation(warming_tree(drive, m, fraction)) {
-            Ok(e) => {
+            Ok((e, gates)) => {
                 f.warming[k] = Some(e);
                 if e > FLUX_PCT {
-                    failures.push(format!("{label}: flux {e:.2} %"));
+                    failures.push(format!("{label}: flux {e:.2} %{gates}"));
                 }
             }
             Err(e) => failures.push(format!("{label}: {e}")),
         }
     }
     match adaptation(cold_tree(drive, m)) {
-        Ok(e) => {
+        Ok((e, gates)) => {
             f.cold = Some(e);
             if e > FLUX_PCT {
-                failures.push(format!("cold start: flux {e:.2} %"));
+                failures.push(format!("cold start: flux {e:.2} %{gates}"));
             }
         }
         Err(e) => failures.push(format!("cold start: {e}")),
