@@ -502,8 +502,8 @@ pub fn design_with(
     }
     s.speed_lead = crate::drive::SpeedLead::Reversal;
     // The MRAS's reference model reads the commanded voltage: frozen where
-    // the dead time's voltage is not small against the slip's reactive
-    // power (a held position under load),
+    // the compensated dead time's residual is not small against the
+    // back-EMF, and at a held position (rules::mras_frequency_floor),
     // docs/adaptation.md. Its gains follow the rotor's time constant
     // (rules::mras_k_i), its current floor the rated d-current.
     if let crate::adapt::RotorAdaptation::Mras(mras) = s.rotor_adaptation {
@@ -512,7 +512,16 @@ pub fn design_with(
             k_p: rules::MRAS_K_P,
             k_i: rules::mras_k_i(params.l_r / params.r_r, t_s),
             i_sq_min: rules::MRAS_RHO_MIN * i_sd,
-            ..mras.with_voltage_error(&params, v_dead)
+            omega_s_min: math::max(
+                mras.omega_s_min,
+                rules::mras_frequency_floor(
+                    v_dead,
+                    params.l_r / params.l_m,
+                    params.psi_r_ref,
+                    rated.slip * rated.omega_e,
+                ),
+            ),
+            ..mras
         });
     }
     // The weakener's loop closes through the rotor flux: its crossover

@@ -401,6 +401,33 @@ pub fn weakening_rate(i_sd: f32) -> f32 {
 /// below it, and let a 1 MW machine adapt at 0.3 % of its rated torque.
 pub const MRAS_RHO_MIN: f32 = 0.24;
 
+/// The share of the dead time's voltage error `v_dead` that the MRAS's
+/// frequency floor counts. The designed drive feeds the dead time forward
+/// (commissioning replaces it by the measured error): what the reference
+/// model still sees is the compensation's residual, its shape near the
+/// current's zero crossings and the devices' drops, not the whole error.
+/// With the whole error counted, a 3 µs medium-voltage stack put the floor
+/// above the frame speed at a third of rated speed (2.3–4.2 kV, 34 of 200
+/// generated motors frozen for the whole of a warming run).
+pub const MRAS_RESIDUAL_SHARE: f32 = 0.25;
+
+/// The MRAS's frequency floor is at least this many rated slip frequencies:
+/// a position held under load turns the frame at the slip alone (up to
+/// 1.5 rated slips on a hot rotor at rated torque), where the voltage is
+/// the residual's own size and the estimate would follow it.
+pub const MRAS_SLIP_GUARD: f32 = 2.0;
+
+/// The MRAS's frequency floor (rad/s, electrical): the frame speed at which
+/// the back-EMF (L_m/L_r)·ω_s·ψ_r* is ten times the compensated residual
+/// [`MRAS_RESIDUAL_SHARE`]·`v_dead` (V), and at least
+/// [`MRAS_SLIP_GUARD`] rated slip frequencies `omega_slip` (rad/s).
+pub fn mras_frequency_floor(v_dead: f32, l_r_over_l_m: f32, psi_r: f32, omega_slip: f32) -> f32 {
+    math::max(
+        10.0 * MRAS_RESIDUAL_SHARE * v_dead * l_r_over_l_m / psi_r,
+        MRAS_SLIP_GUARD * omega_slip,
+    )
+}
+
 /// The MRAS's integral gain (1/s) for the rotor time constant `tau_r` (s):
 /// k_p/τ_r, so the PI's zero sits on the rotor's lag and the adaptation's
 /// loop crosses over at its sensitivity times k_p/τ_r, a fixed fraction of

@@ -464,18 +464,23 @@ fn the_designed_drive_s_additions_on_known_numbers() {
             time_constant: 5e-3
         }
     );
-    // The MRAS floor for the board's dead time: 10·v_dead·L_r/(L_m ψ_r*);
-    // its current floor 0.24·i_sd.
+    // The MRAS floor: ten times the compensated dead time's residual in
+    // back-EMF, at least two rated slips; its current floor 0.24·i_sd.
     let crate::adapt::RotorAdaptation::Mras(m) = s.rotor_adaptation else {
         panic!("the design keeps the adaptation on")
     };
     assert!(close(m.i_sq_min, rules::MRAS_RHO_MIN * i_sd, 1e-6));
     let v_dead = rules::dead_time_voltage(board.u_dc, board.dead_time, board.t_s);
     let p = &s.motor;
-    let floor = 10.0 * v_dead * p.l_r / (p.l_m * p.psi_r_ref);
+    let residual = 10.0 * rules::MRAS_RESIDUAL_SHARE * v_dead * p.l_r / (p.l_m * p.psi_r_ref);
+    let slip = rules::MRAS_SLIP_GUARD * d.rated.slip * d.rated.omega_e;
     assert!(m.filtered_gate);
-    assert!(floor > 5.0, "{floor}");
-    assert!(close(m.omega_s_min, floor, 1e-5), "{}", m.omega_s_min);
+    assert!(residual > 1.0 && slip > 1.0, "{residual} {slip}");
+    assert!(
+        close(m.omega_s_min, residual.max(slip).max(5.0), 1e-5),
+        "{}",
+        m.omega_s_min
+    );
     // The weakener: crossover 1/τ_r (at most 20 rad/s), 32·i_sd per second,
     // and a reserve that leaves the d loop's switching gain room on the
     // d-priority circle.

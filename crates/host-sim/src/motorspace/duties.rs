@@ -192,7 +192,7 @@ fn adaptation(tree: toml::Table) -> Result<(f64, String), String> {
     let rm = rotor_metrics::compute(&sc, &run);
     let gates = rm.gates_loaded.map_or(String::new(), |g| {
         format!(
-            " (R̂_r frozen {:.0} % of the loaded time{})",
+            " (estimate frozen {:.0} % of the loaded time{})",
             100.0 * g.frozen_share,
             g.main_reason
                 .map_or(String::new(), |r| format!(", mostly {r}"))
