@@ -273,7 +273,7 @@ pub enum MrasGate {
     Off = 1,
     /// The voltage is at the modulator's limit.
     VoltageLimit = 2,
-    /// The speed loop is at its current limit (a torque-limited move).
+    /// The position loop is at its current limit (a torque-limited move).
     CurrentLimit = 3,
     /// The frame speed moves faster than `d_omega_max` (a transient).
     Transient = 4,
@@ -364,7 +364,8 @@ pub struct MrasInput {
     pub enabled: bool,
     /// The modulator limited the voltage.
     pub v_saturated: bool,
-    /// The speed loop is at its current limit.
+    /// The position loop is at its current limit (the drive passes it in
+    /// position control only).
     pub outer_limited: bool,
 }
 

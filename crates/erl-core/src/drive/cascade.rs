@@ -595,12 +595,15 @@ fn adapt_rotor(cfg: &DriveConfig, m: &Mras, st: &mut DriveState, f: &Feedback) {
         omega_s: st.flux.omega_s,
         psi_rd: st.flux.psi_rd,
         psi_linear: st.flux.psi_linear,
-        // Frozen also while the outer loop is at its current limit: a
+        // Frozen also while the position loop is at its current limit: a
         // torque-limited move sweeps the frame speed through zero under
-        // full current, where the reactive power says little.
+        // full current, where the reactive power says little. A
+        // torque-limited speed ramp is left to the transient and
+        // frequency gates (a large machine's slow acceleration is where a
+        // cold rotor's flux runs off).
         enabled: matches!(st.mode, Mode::Speed | Mode::Position),
         v_saturated: st.v_saturated,
-        outer_limited: st.outer_limited,
+        outer_limited: st.outer_limited && st.mode == Mode::Position,
     };
     if m.step(&mut st.adapt, &x) {
         cfg.flux
