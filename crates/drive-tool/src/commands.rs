@@ -109,29 +109,14 @@ pub fn start_commission(
     baud: Option<u32>,
     interrupted: &AtomicBool,
 ) -> Result<(), String> {
-    let feed = crate::feed::open(client, None, baud).map_err(|e| e.to_string())?;
-    let r = start(client, StartMode::Commission);
-    let r = match r {
-        Ok(r) => r,
-        Err(e) => {
-            let _ = crate::feed::close(client, feed);
-            return Err(e);
-        }
+    let opts = crate::commission::Options {
+        baud,
+        ..Default::default()
     };
-    println!("{r}");
-    let followed = crate::commission::follow(client, feed, interrupted, false, &mut |e| {
+    let run = crate::commission::run(client, &opts, interrupted, &mut |e| {
         if let crate::commission::Event::Line(l) = e {
             println!("{l}");
         }
-    });
-    let _ = crate::feed::close(client, feed);
-    match followed?.end {
-        crate::commission::End::Done(_) => Ok(()),
-        crate::commission::End::Failed { stage, reason } => Err(format!(
-            "commissioning stopped in {stage}: {reason} (inverter off, the previous settings in use)"
-        )),
-        crate::commission::End::Aborted { stage, reply } => Err(format!(
-            "interrupted in {stage}: `x` answered `{reply}`, inverter off, the previous settings in use"
-        )),
-    }
+    })?;
+    run.followed.end.error().map_or(Ok(()), Err)
 }

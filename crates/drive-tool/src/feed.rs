@@ -89,9 +89,24 @@ pub fn drain(
     lost: &mut u64,
     out: &mut Vec<Sample>,
 ) {
+    drain_at_most(client, feed, last_k, lost, out, usize::MAX);
+}
+
+/// [`drain`], taking at most `max` stream records (text lines: all).
+pub fn drain_at_most(
+    client: &mut Client,
+    feed: Feed,
+    last_k: &mut Option<u32>,
+    lost: &mut u64,
+    out: &mut Vec<Sample>,
+    max: usize,
+) {
     match feed {
         Feed::Stream { t_s, every } => {
-            while let Some(r) = client.records.pop_front() {
+            for _ in 0..max {
+                let Some(r) = client.records.pop_front() else {
+                    break;
+                };
                 if let Some(prev) = *last_k {
                     let gap = r.k.wrapping_sub(prev) / u32::from(every);
                     *lost += u64::from(gap.saturating_sub(1));

@@ -263,12 +263,7 @@ fn run_commission(
             println!("the designed settings are in use, not saved (erl-drive save keeps them)");
             Ok(())
         }
-        End::Failed { stage, reason } => Err(format!(
-            "commissioning stopped in {stage}: {reason} (inverter off, the previous settings in use)"
-        )),
-        End::Aborted { stage, .. } => Err(format!(
-            "interrupted in {stage}: commissioning aborted (x), inverter off, the previous settings in use"
-        )),
+        end => end.error().map_or(Ok(()), Err),
     }
 }
 

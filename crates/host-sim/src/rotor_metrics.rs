@@ -81,19 +81,15 @@ pub fn gate_share(rows: &[Row]) -> Option<GateShare> {
     if n == 0 {
         return None;
     }
-    let running = [MrasGate::Adapting, MrasGate::Settling];
-    let frozen: usize = (0..9u8)
-        .filter_map(MrasGate::from_code)
-        .filter(|g| !running.contains(g))
-        .map(|g| counts[g as usize])
-        .sum();
+    let running = counts[MrasGate::Adapting as usize] + counts[MrasGate::Settling as usize];
     let main_reason = (0..9u8)
         .filter_map(MrasGate::from_code)
-        .filter(|g| !running.contains(g) && counts[*g as usize] > 0)
+        .filter(|g| !matches!(g, MrasGate::Adapting | MrasGate::Settling))
+        .filter(|g| counts[*g as usize] > 0)
         .max_by_key(|g| counts[*g as usize])
         .map(MrasGate::name);
     Some(GateShare {
-        frozen_share: frozen as f64 / n as f64,
+        frozen_share: (n - running) as f64 / n as f64,
         main_reason,
     })
 }

@@ -229,22 +229,10 @@ pub fn follow(
                 .map_or(u64::MAX, |(_, n)| *n)
                 .min(client.records_received);
             batch.clear();
-            match feed {
-                Feed::Stream { t_s, .. } => {
-                    while taken < upto {
-                        let Some(r) = client.records.pop_front() else {
-                            break;
-                        };
-                        taken += 1;
-                        if let (Some(prev), Feed::Stream { every, .. }) = (last_k, feed) {
-                            let gap = u32::wrapping_sub(r.k, prev) / u32::from(every);
-                            f.lost += u64::from(gap.saturating_sub(1));
-                        }
-                        last_k = Some(r.k);
-                        batch.push(Sample::from_record(&r, t_s));
-                    }
-                }
-                Feed::Text { .. } => feed::drain(client, feed, &mut None, &mut 0, &mut batch),
+            let max = usize::try_from(upto.saturating_sub(taken)).unwrap_or(usize::MAX);
+            feed::drain_at_most(client, feed, &mut last_k, &mut f.lost, &mut batch, max);
+            if let Feed::Stream { .. } = feed {
+                taken += batch.len() as u64;
             }
             let at = f.stages.len().checked_sub(1);
             for s in &batch {
@@ -330,6 +318,22 @@ pub fn follow(
     Ok(f)
 }
 
+impl End {
+    /// The error a stop or an abort ends the command with (`None` when
+    /// done).
+    pub fn error(&self) -> Option<String> {
+        match self {
+            End::Done(_) => None,
+            End::Failed { stage, reason } => Some(format!(
+                "commissioning stopped in {stage}: {reason} (inverter off, the previous settings in use)"
+            )),
+            End::Aborted { stage, .. } => Some(format!(
+                "interrupted in {stage}: commissioning aborted (x), inverter off, the previous settings in use"
+            )),
+        }
+    }
+}
+
 /// What `erl-drive commission` does besides following.
 #[derive(Clone, Debug, Default)]
 pub struct Options {
@@ -400,7 +404,8 @@ pub fn run(
                     .map_err(refused)?;
                 if v[k] == 0.0 {
                     return Err(format!(
-                        "the board has no nameplate.{name}: give --{name}, or --from a motor.toml or commission scenario"
+                        "nameplate.{name} not set on the board (erl-drive set nameplate.{name} …, \
+                         or erl-drive commission --{name} … or --from a motor.toml)"
                     ));
                 }
             }
