@@ -271,7 +271,8 @@ pub enum MrasGate {
     /// Not running: adaptation off, or not in speed or position control.
     #[default]
     Off = 1,
-    /// The voltage is at the modulator's limit.
+    /// The voltage is at the modulator's limit, or the field is weakened
+    /// (the drive then runs on its voltage limit by design).
     VoltageLimit = 2,
     /// The position loop is at its current limit (a torque-limited move).
     CurrentLimit = 3,
@@ -362,7 +363,11 @@ pub struct MrasInput {
     pub psi_linear: f32,
     /// In speed or position control.
     pub enabled: bool,
-    /// The modulator limited the voltage.
+    /// The modulator limited the voltage, or the field is weakened: the
+    /// flux is forced and runs where the magnetizing inductance departs from
+    /// the rated point's, and the voltage sits on its limit, where the
+    /// reactive power read R_r 20 % low in a generated 20 kW motor's braking
+    /// from 1.8 × rated speed.
     pub v_saturated: bool,
     /// The position loop is at its current limit (the drive passes it in
     /// position control only).

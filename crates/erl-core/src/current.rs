@@ -116,6 +116,9 @@ pub struct RotorTerms {
 pub struct CurrentOutput {
     /// Voltage reference v_sd*, v_sq* (V), before the modulator's limit.
     pub v_ref: Dq,
+    /// Its equivalent part (V): (32)–(33) for the SMCs, the integral and
+    /// decoupling for the PIs. The voltage limit keeps it and cuts the rest.
+    pub v_eq: Dq,
     /// Sliding variables S_d, S_q (A).
     pub s: Dq,
 }
@@ -166,6 +169,7 @@ impl Controller for CurrentSmc {
             + self.lm_over_lr * x.omega_e * x.psi_rd; // (33), back-EMF sign corrected
         CurrentOutput {
             v_ref: Dq::new(v_d_eq + self.d.term(s_d), v_q_eq + self.q.term(s_q)), // (30)–(31)
+            v_eq: Dq::new(v_d_eq, v_q_eq),
             s: Dq::new(s_d, s_q),
         }
     }

@@ -191,11 +191,10 @@ impl Controller for CurrentPi {
         let e = Dq::new(i_ref.d - i.d, i_ref.q - i.q);
         let ff_d = -self.sigma_l_s * x.omega_s * i.q - self.rr_lm_over_lr2 * x.psi_rd;
         let ff_q = self.sigma_l_s * x.omega_s * i.d + self.lm_over_lr * x.omega_e * x.psi_rd;
+        let v_eq = Dq::new(st.x.d + ff_d, st.x.q + ff_q);
         CurrentOutput {
-            v_ref: Dq::new(
-                self.k_p * e.d + st.x.d + ff_d,
-                self.k_p * e.q + st.x.q + ff_q,
-            ),
+            v_ref: Dq::new(self.k_p * e.d + v_eq.d, self.k_p * e.q + v_eq.q),
+            v_eq,
             s: e,
         }
     }

@@ -4,7 +4,7 @@
 //!
 //! # The law
 //! The current controllers ask for v_dq*; the drive can realize a circle of
-//! radius r = k·u_dc (the d-priority circle of the voltage limit, k·u_dc =
+//! radius r = k·u_dc (the circle of the voltage limit, k·u_dc =
 //! u_dc/√3 at fraction 1). The weakener keeps the realized voltage at the
 //! fraction m ("reserve") of that radius, with two parts:
 //!
@@ -44,9 +44,11 @@
 //!   L_s i_sd = σL_s i_sq, so beyond it more i_sq gives less torque:
 //!   |i_sq*| ≤ i_sd*·L_s/(σL_s) = i_sd*/σ.
 //!
-//! The voltage limit itself acts on i_sq through the d-priority circle (v_q
-//! gets what v_d leaves) and the speed SMC's integral, which holds while the
-//! voltage is saturated or this limit acts.
+//! At the voltage limit the torque current is also cut to the currents
+//! whose steady voltage fits at the present flux
+//! ([`FieldWeakener::i_sq_voltage_bounds`]) and the flux is forced down while
+//! it lags its target (docs/field-weakening.md); the speed SMC's integral
+//! holds while the voltage is saturated or a limit acts.
 
 use crate::error::{ParamError, require};
 use crate::magnetizing::Curve;
@@ -157,6 +159,11 @@ impl FieldWeakeningSettings {
                 rated * rated + i_sq_max[1] * i_sq_max[1],
             ],
             inv_sigma: 1.0 / motor.sigma,
+            inv_l_m: 1.0 / motor.params.l_m,
+            bound_fraction: 0.5 * (1.0 + reserve),
+            lm_over_lr: motor.lm_over_lr,
+            r_eq: motor.r_eq,
+            rr_lm_over_lr2: motor.rr_lm_over_lr2,
         }))
     }
 }
@@ -164,6 +171,11 @@ impl FieldWeakeningSettings {
 /// The smallest |ω_s| (rad/s, electrical) the feed-forward and the gain
 /// divide by: at standstill the feed-forward is then far above rated.
 const OMEGA_S_MIN: f32 = 1.0;
+
+/// K of the flux forcing: the weakened flux follows its target with
+/// τ_r/(1 + K) where i_sd* stays within its bounds (a first-order lag
+/// made faster, so without overshoot).
+const FORCING: f32 = 3.0;
 
 /// A validated field weakener.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -182,13 +194,44 @@ pub struct FieldWeakener {
     /// I_max² (A²) in speed and in position mode.
     i_max2: [f32; 2],
     inv_sigma: f32,
+    inv_l_m: f32,
+    /// The voltage bound's radius as a fraction of the limit's, ½(1 + m).
+    bound_fraction: f32,
+    /// L_m/L_r.
+    lm_over_lr: f32,
+    /// R_eq (Ω) and R_r L_m/L_r² (Ω/H) at the nominal R_r: the bound is a
+    /// margin, not a model the adaptation needs to move.
+    r_eq: f32,
+    rr_lm_over_lr2: f32,
+}
+
+/// What the voltage bound on the torque current sees, once per outer
+/// period.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct VoltageBoundInput {
+    /// Radius of the voltage limit at this sample's bus (V).
+    pub v_max: f32,
+    /// Frame speed ω_s (rad/s, electrical).
+    pub omega_s: f32,
+    /// Rotor speed ω = n_p Ω (rad/s, electrical).
+    pub omega_e: f32,
+    /// The flux-current reference i_sd* (A).
+    pub i_sd: f32,
+    /// The rotor-flux estimate ψ̂_rd (Wb).
+    pub psi_rd: f32,
 }
 
 /// State of the weakener.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct WeakeningState {
-    /// The flux-current reference i_sd* for the next sample (A).
+    /// The flux-current reference i_sd* for the next sample (A): the
+    /// target, forced while the flux lags it.
     pub i_sd_ref: f32,
+    /// The flux's target as a current (A): ψ* = L_m·i_sd,t on the linear
+    /// model.
+    pub i_sd_target: f32,
+    /// The feed-forward is below rated: the speed needs a weakened field.
+    pub weakened: bool,
     /// The integral (A), in [i_sd,min − base, i_sd,rated − base] with base
     /// = min(feed-forward, rated).
     pub integral: f32,
@@ -201,6 +244,8 @@ impl WeakeningState {
     pub fn rated(i_sd_rated: f32) -> Self {
         Self {
             i_sd_ref: i_sd_rated,
+            i_sd_target: i_sd_rated,
+            weakened: false,
             integral: 0.0,
             v_filtered: Dq::new(0.0, 0.0),
         }
@@ -219,6 +264,9 @@ pub struct WeakeningInput {
     pub omega_s: f32,
     /// The torque-current reference i_sq* (A).
     pub i_sq_ref: f32,
+    /// L_m·i_M(ψ̂_rd) (Wb): the flux model's present flux as the linear
+    /// flux of its magnetizing current (ψ̂_rd without a curve).
+    pub psi_linear: f32,
 }
 
 impl FieldWeakener {
@@ -265,24 +313,76 @@ impl FieldWeakener {
             math::min(st.integral + d, self.i_sd_rated - base),
             self.i_sd_min - base,
         );
-        st.i_sd_ref = math::max(
+        let target = math::max(
             math::min(base + st.integral, self.i_sd_rated),
             self.i_sd_min,
         );
+        st.i_sd_target = target;
+        // Forcing down: i_sd* = i_t − K·max(0, min(i_M(ψ̂), rated) −
+        // max(i_t, base)), so that a flux above the feed-forward's weakened
+        // field falls to it with τ_r/(1 + K) until i_sd* reaches 0
+        // (dψ/dt = R_R·(i_sd − i_M(ψ))). Continuous: nothing while the
+        // feed-forward is at rated (below base speed, where a voltage
+        // transient the integral answers is not forced), so no step where
+        // the field starts to weaken. Not up: a flux below its target (a
+        // deceleration) rises with τ_r, and forcing it would raise the
+        // voltage the falling speed has not yet freed.
+        st.weakened = base < self.i_sd_rated;
+        let i_flux = math::min(x.psi_linear * self.inv_l_m, self.i_sd_rated);
+        let lag = math::max(i_flux - math::max(target, base), 0.0);
+        // The forced part moves by at most the integral's step per sample
+        // (a rotor time constant is hundreds of samples): the feed-forward's
+        // sample-to-sample noise, times 1 + K, would otherwise reach the d
+        // loop, whose di*/dt feed-forward turns it into voltage spikes.
+        // Forced, i_sd* may go below i_sd,min (the target's bound) down to 0:
+        // the fastest fall that does not reverse the field.
+        let forced = math::max(target - FORCING * lag, st.i_sd_ref - self.step_max);
+        st.i_sd_ref = math::max(math::min(forced, target), 0.0);
     }
 
-    /// The torque-current limit at the flux current `i_sd_ref` (A) while the
-    /// field is weakened (`None` at rated flux: the controllers' own limit
-    /// holds): the current circle and maximum torque per volt. `position`
+    /// The torque-current limit (A) while the field is weakened (`None` at
+    /// rated flux: the controllers' own limit holds): the current circle at
+    /// i_sd* and maximum torque per volt at the flux's target. `position`
     /// selects the position controller's circle.
     #[inline(always)]
-    pub fn i_sq_limit(&self, i_sd_ref: f32, position: bool) -> Option<f32> {
+    pub fn i_sq_limit(&self, st: &WeakeningState, position: bool) -> Option<f32> {
+        let i_sd_ref = st.i_sd_ref;
         if i_sd_ref >= self.i_sd_rated {
             return None;
         }
         let i_max2 = self.i_max2[position as usize];
         let circle = math::sqrt(math::max(i_max2 - i_sd_ref * i_sd_ref, 0.0));
-        Some(math::min(circle, i_sd_ref * self.inv_sigma))
+        Some(math::min(circle, st.i_sd_target * self.inv_sigma))
+    }
+
+    /// The torque currents [lo, hi] (A) whose steady-state stator voltage at
+    /// the present flux estimate fits in the bound ½(1 + m)·r: the current
+    /// controllers' equivalent control (32)–(33) without the reference
+    /// derivatives, v_d = R_eq i_sd − (R_r L_m/L_r²)ψ̂_rd − ω_s σL_s i_sq,
+    /// v_q = ω_s σL_s i_sd + (L_m/L_r)ω ψ̂_rd + R_eq i_sq, |v| = ½(1 + m)·r
+    /// solved for i_sq (nominal R_r). On the flux the rotor actually carries, not on ψ*:
+    /// while the flux lags a falling reference (τ_r of seconds on large
+    /// machines) the back-EMF of an acceleration would otherwise outrun the
+    /// bus, the q loop lose its voltage and the current run away backwards.
+    /// Where no torque current fits (the flux too high for the speed), both
+    /// are the current of the least voltage, which brakes. The bound lies
+    /// between the weakener's target m·r and the limit r, so in the weakened
+    /// steady state the weakener, not this bound, sets the operating point.
+    #[inline(always)]
+    pub fn i_sq_voltage_bounds(&self, x: &VoltageBoundInput) -> (f32, f32) {
+        let v = self.bound_fraction * x.v_max;
+        let xs = x.omega_s * self.sigma_l_s;
+        let r = self.r_eq;
+        let d0 = r * x.i_sd - self.rr_lm_over_lr2 * x.psi_rd;
+        let q0 = xs * x.i_sd + self.lm_over_lr * x.omega_e * x.psi_rd;
+        // |v|² = a·i² + 2b·i + c on the line (d0 − xs·i, q0 + R_eq·i).
+        let a = xs * xs + r * r;
+        let b = q0 * r - d0 * xs;
+        let c = d0 * d0 + q0 * q0 - v * v;
+        let inv_a = 1.0 / a;
+        let mid = -b * inv_a;
+        let half = math::sqrt(math::max(b * b - a * c, 0.0)) * inv_a;
+        (mid - half, mid + half)
     }
 }
 
@@ -312,6 +412,8 @@ mod tests {
                 v_max,
                 omega_s,
                 i_sq_ref: i_sq,
+                // The flux at its steady state for the reference.
+                psi_linear: m.params.l_m * st.i_sd_ref,
             };
             w.step(&mut st, &x, None);
         }
@@ -323,7 +425,10 @@ mod tests {
         let (m, w) = weakener();
         // 100 rad/s on 540 V: |v| ≈ 236 V against 0.92·311.8 = 286.8 V.
         assert_eq!(settle(&w, &m, 212.0, 311.77, 7.0), m.i_sd_ref);
-        assert_eq!(w.i_sq_limit(m.i_sd_ref, false), None);
+        assert_eq!(
+            w.i_sq_limit(&WeakeningState::rated(m.i_sd_ref), false),
+            None
+        );
     }
 
     #[test]
@@ -348,13 +453,97 @@ mod tests {
     }
 
     #[test]
+    fn the_voltage_bounds_put_the_steady_voltage_on_the_bound() {
+        let (m, w) = weakener();
+        // 150 rad/s on 325 V, the flux lagging at 0.45 Wb while i_sd* is 3 A.
+        let x = VoltageBoundInput {
+            v_max: 325.0 / 3f32.sqrt(),
+            omega_s: 310.0,
+            omega_e: 300.0,
+            i_sd: 3.0,
+            psi_rd: 0.45,
+        };
+        let v_psi = |psi: f32, i_q: f32| {
+            let d = m.r_eq * x.i_sd - m.rr_lm_over_lr2 * psi - x.omega_s * m.sigma_l_s * i_q;
+            let q =
+                x.omega_s * m.sigma_l_s * x.i_sd + m.lm_over_lr * x.omega_e * psi + m.r_eq * i_q;
+            d.hypot(q)
+        };
+        let v_at = |i_q: f32| v_psi(x.psi_rd, i_q);
+        let (lo, hi) = w.i_sq_voltage_bounds(&x);
+        let bound = 0.5 * (1.0 + 0.92) * x.v_max;
+        assert!(lo < 0.0 && hi > 0.0 && hi < 30.0, "{lo} {hi}");
+        assert!((v_at(hi) - bound).abs() < 0.05 && (v_at(lo) - bound).abs() < 0.05);
+        assert!(v_at(0.5 * (lo + hi)) < bound);
+        // A flux too high for the speed: no torque current fits, both bounds
+        // are the current of the least voltage.
+        let (lo, hi) = w.i_sq_voltage_bounds(&VoltageBoundInput { psi_rd: 0.7, ..x });
+        // (0.7 Wb: a back-EMF of 196 V against the 180 V bound.)
+        assert_eq!(lo, hi);
+        let v_hot = |i_q: f32| v_psi(0.7, i_q);
+        assert!(v_hot(lo) > bound, "{}", v_hot(lo));
+        assert!(v_hot(lo) < v_hot(lo + 1.0) && v_hot(lo) < v_hot(lo - 1.0));
+        // At standstill the bounds are far beyond any current limit.
+        let (lo, hi) = w.i_sq_voltage_bounds(&VoltageBoundInput {
+            omega_s: 0.0,
+            omega_e: 0.0,
+            ..x
+        });
+        assert!(lo < -50.0 && hi > 50.0, "{lo} {hi}");
+    }
+
+    #[test]
+    fn a_lagging_flux_is_forced_down_and_never_up() {
+        let (m, w) = weakener();
+        let x = |psi_linear: f32| WeakeningInput {
+            v: Dq::new(-40.0, 160.0),
+            v_max: 325.0 / 3f32.sqrt(),
+            omega_s: 310.0,
+            i_sq_ref: 3.0,
+            psi_linear,
+        };
+        // The feed-forward at 310 rad/s: √((0.92·187.6/310)² − (σL_s·3)²)/L_s.
+        let a = 0.92 * 325.0 / 3f32.sqrt() / 310.0;
+        let base = (a * a - (m.sigma_l_s * 3.0).powi(2)).sqrt() / m.params.l_s;
+        assert!(base < m.i_sd_ref, "weakened at 310 rad/s: {base}");
+        let mut st = WeakeningState::rated(m.i_sd_ref);
+        for _ in 0..2000 {
+            w.step(&mut st, &x(1.2), None);
+        }
+        // The flux above the feed-forward's field: i_sd* = i_t − 3·(min(ψ/L_m,
+        // rated) − max(i_t, base)), reached at the integral's rate.
+        let t = st.i_sd_target;
+        let lag = (1.2 / m.params.l_m).min(m.i_sd_ref) - t.max(base);
+        assert!(lag > 0.0 && st.weakened);
+        let forced = (t - 3.0 * lag).max(0.0);
+        assert!(
+            (st.i_sd_ref - forced).abs() < 1e-4,
+            "{} {forced}",
+            st.i_sd_ref
+        );
+        assert!(st.i_sd_ref < t);
+        // One sample does not move it by more than the integral's step.
+        let before = st.i_sd_ref;
+        w.step(&mut st, &x(1.2), None);
+        assert!((st.i_sd_ref - before).abs() <= 200.0 * 2e-4 + 1e-6);
+        // Below its target: the target itself, at once.
+        w.step(&mut st, &x(0.2), None);
+        assert_eq!(st.i_sd_ref, st.i_sd_target);
+    }
+
+    #[test]
     fn the_torque_current_is_limited_by_the_circle_and_by_mtpv() {
         let (m, w) = weakener();
         // The circle: √(6.1875² + 7² − 3²) = 8.8479 A.
-        let l = w.i_sq_limit(3.0, false).unwrap();
+        let at = |i: f32| WeakeningState {
+            i_sd_ref: i,
+            i_sd_target: i,
+            ..WeakeningState::rated(m.i_sd_ref)
+        };
+        let l = w.i_sq_limit(&at(3.0), false).unwrap();
         assert!((l - 8.8479).abs() < 1e-3, "{l}");
         // Deep: i_sd = 0.5 A, i_sd/σ = 4.379 A < the circle's 9.33 A.
-        let l = w.i_sq_limit(0.5, true).unwrap();
+        let l = w.i_sq_limit(&at(0.5), true).unwrap();
         assert!((l - 0.5 / m.sigma).abs() < 1e-4, "{l}");
     }
 

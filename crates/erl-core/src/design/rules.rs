@@ -369,7 +369,9 @@ pub fn weakening_bandwidth(tau_r: f32) -> f32 {
 
 /// The weakener's reserve m (the share of the voltage circle the weakened
 /// voltage is kept at) for the current loops' d-axis switching gain `k_d`
-/// (V) on the circle `v_max` (V): the d-priority circle gives v_d first,
+/// (V) on the circle `v_max` (V), a rule made for a d-priority circle
+/// (conservative under the limit that keeps the equivalent control, which
+/// scales a d excursion together with v_q's): that circle gave v_d first,
 /// so a d-current error beyond the boundary layer, which puts up to ±k_d
 /// on v_d, must still leave v_q the weakened voltage:
 /// m = √(1 − (k_d/v_max)²), at most the shipped 0.92 and at least 0.5. The

@@ -8,6 +8,7 @@ use super::io::PwmCommand;
 use super::protection::Sensed;
 use super::settings::{CurrentSensing, LoadCompensation};
 use super::state::{DriveState, Mode};
+use super::voltage;
 use crate::adapt::{Mras, MrasInput};
 use crate::control::Controller;
 use crate::current::{CurrentInput, CurrentOutput, CurrentRealized};
@@ -82,7 +83,7 @@ pub(super) fn outer_loop(
             // off or has reserve), i_sq* every outer period.
             st.i_ref.d = st.fw.i_sd_ref;
             if st.outer_tick == 0 {
-                let (i_sq_ref, limited) = torque_current(cfg, st, omega, sh.theta, f1);
+                let (i_sq_ref, limited) = torque_current(cfg, st, s, omega, sh.theta, f1);
                 st.i_ref.q = i_sq_ref;
                 st.outer_limited = limited;
             }
@@ -100,21 +101,32 @@ pub(super) fn outer_loop(
 /// The speed or position controller's period: the limited i_sq* (A) and
 /// whether it was limited. The SMCs' reference (25) or (41) is limited to
 /// their i_sq_max, or, while the field is weakened, to the weakener's limit
-/// (the current circle and maximum torque per volt, crate::weakening); the
-/// speed SMC's integral holds whenever a limit acts.
+/// (the current circle and maximum torque per volt, crate::weakening), and
+/// with a weakener to the torque currents whose voltage fits at the present
+/// flux (FieldWeakener::i_sq_voltage_bounds), the circle first; the speed
+/// SMC's integral holds whenever a limit acts.
 #[inline(always)]
 fn torque_current(
     cfg: &DriveConfig,
     st: &mut DriveState,
+    s: &Sensed,
     omega: f32,
     theta: f32,
     f1: f32,
 ) -> (f32, bool) {
-    // b of (25) and (41) on the flux reference ψ_r* = L_m·i_sd* (the
-    // weakened one above base speed): below base speed it is the paper's
-    // constant, and the estimate's transients (magnetizing, the MRAS moving
-    // the flux model) do not enter the torque constant.
-    let inv_psi = 1.0 / (cfg.motor.params.l_m * st.fw.i_sd_ref);
+    let bounds = voltage::torque_bounds(cfg, st, s, omega);
+    // b of (25) and (41): below base speed on the flux reference
+    // ψ_r* = L_m·i_sd*, the paper's constant, so the estimate's transients
+    // (magnetizing, the MRAS moving the flux model) do not enter the torque
+    // constant; weakened, on the flux estimate ψ̂_rd, because the flux lags
+    // its falling target and runs on the curve's unsaturated part, where
+    // L_m·i_sd* understated it and the speed loop's gain rose with the
+    // ratio.
+    let inv_psi = if st.fw.i_sd_target < cfg.motor.i_sd_ref {
+        st.flux.inv_psi
+    } else {
+        1.0 / (cfg.motor.params.l_m * st.fw.i_sd_target)
+    };
     if st.mode == Mode::Speed {
         let x = SpeedInput {
             omega: match cfg.speed_lead {
@@ -131,13 +143,19 @@ fn torque_current(
         };
         let out: SpeedOutput = match &cfg.speed {
             SpeedCtl::Smc(c) => {
-                let out = match i_sq_limit(cfg, st, false) {
+                let mut out = match i_sq_limit(cfg, st, false) {
                     None => c.output(&st.speed_smc, &x),
                     Some(l) => {
                         let (raw, s) = c.law(&st.speed_smc, &x);
                         limited(raw, s, l)
                     }
                 };
+                voltage::bound(
+                    &mut out.i_sq_ref,
+                    &mut out.limited,
+                    bounds,
+                    &mut st.i_sq_demand,
+                );
                 // The integral holds on the saturation of the last period's
                 // voltage: this period's is not known before the current loop.
                 let realized = SpeedRealized {
@@ -154,6 +172,12 @@ fn torque_current(
                     out.limited |= i != out.i_sq_ref;
                     out.i_sq_ref = i;
                 }
+                voltage::bound(
+                    &mut out.i_sq_ref,
+                    &mut out.limited,
+                    bounds,
+                    &mut st.i_sq_demand,
+                );
                 c.update(&mut st.speed_pi, &x, &out);
                 out
             }
@@ -170,7 +194,7 @@ fn torque_current(
             inv_psi,
         };
         let c = &cfg.position;
-        let out = match i_sq_limit(cfg, st, true) {
+        let mut out = match i_sq_limit(cfg, st, true) {
             None => c.output(&(), &x),
             Some(l) => {
                 let (raw, s) = c.law(&x);
@@ -182,6 +206,12 @@ fn torque_current(
                 }
             }
         };
+        voltage::bound(
+            &mut out.i_sq_ref,
+            &mut out.limited,
+            bounds,
+            &mut st.i_sq_demand,
+        );
         c.update(&mut (), &x, &out);
         st.rec.s_position = out.s;
         (out.i_sq_ref, out.limited)
@@ -193,7 +223,7 @@ fn torque_current(
 #[inline(always)]
 fn i_sq_limit(cfg: &DriveConfig, st: &DriveState, position: bool) -> Option<f32> {
     match &cfg.weakening {
-        Some(w) => w.i_sq_limit(st.fw.i_sd_ref, position),
+        Some(w) => w.i_sq_limit(&st.fw, position),
         None => None,
     }
 }
@@ -361,8 +391,9 @@ where
     let mut out = ctl.output(ctl_st, &x);
     if cfg.d_disturbance.is_some() {
         out.v_ref.d -= st.v_d_dist;
+        out.v_eq.d -= st.v_d_dist;
     }
-    let (v_realized, duties) = limit_and_modulate(cfg, st, s, f, out.v_ref);
+    let (v_realized, duties) = limit_and_modulate(cfg, st, s, f, out.v_ref, out.v_eq);
     weaken(cfg, st, s, v_realized);
     let realized = CurrentRealized {
         v_ref: out.v_ref,
@@ -431,7 +462,8 @@ fn estimate_d_disturbance(st: &mut DriveState, gain: f32, i_d: f32) {
 /// Stage 8: the frame speed, the current predicted over the computation
 /// delay and the filtered reference derivative: the current controllers'
 /// input.
-#[inline(always)]
+#[cfg_attr(not(feature = "size"), inline(always))]
+#[cfg_attr(feature = "size", inline(never))]
 fn current_input(cfg: &DriveConfig, st: &mut DriveState, f: &Feedback) -> CurrentInput {
     cfg.flux.update_speed(&mut st.flux, f.i_dq.q, f.omega);
     let omega_s = st.flux.omega_s;
@@ -487,32 +519,49 @@ fn current_input(cfg: &DriveConfig, st: &mut DriveState, f: &Feedback) -> Curren
 /// reference: a switching term's excursions beyond the circle are cut, so
 /// the reference's average overstates what the machine needs. While
 /// magnetizing the weakener's state is reset at every sample (stage 4).
-#[inline(always)]
+#[cfg_attr(not(feature = "size"), inline(always))]
+#[cfg_attr(feature = "size", inline(never))]
 fn weaken(cfg: &DriveConfig, st: &mut DriveState, s: &Sensed, v: Dq) {
     if let Some(w) = &cfg.weakening {
         let x = WeakeningInput {
             v,
             v_max: w.v_max_per_u_dc() * s.u_dc,
             omega_s: st.flux.omega_s,
-            i_sq_ref: st.i_ref.q,
+            i_sq_ref: st.i_sq_demand,
+            psi_linear: st.flux.psi_linear,
         };
         w.step(&mut st.fw, &x, cfg.flux.curve());
     }
 }
 
-/// Stage 9: the d-priority circle, inverse Park at the angle the voltage
-/// will be applied at, SVM → duties and the realized voltage (V, in the
-/// frame), which the state keeps.
-#[inline(always)]
+/// Stage 9: the voltage limit (keeping the equivalent control while
+/// weakened, voltage::keep_equivalent, then the d-priority circle), inverse
+/// Park at the angle the voltage will be applied at, SVM → duties and the
+/// realized voltage (V, in the frame), which the state keeps.
+#[cfg_attr(not(feature = "size"), inline(always))]
+#[cfg_attr(feature = "size", inline(never))]
 fn limit_and_modulate(
     cfg: &DriveConfig,
     st: &mut DriveState,
     s: &Sensed,
     f: &Feedback,
     v_ref: Dq,
+    v_eq: Dq,
 ) -> (Dq, [f32; 3]) {
     let (v_lim, limited) = match cfg.v_limit_per_u_dc {
-        Some(k) => limit_d_priority(v_ref, k * s.u_dc),
+        // Weakened, the limit keeps the equivalent control
+        // (voltage::keep_equivalent); otherwise v_d keeps priority
+        // (the flux stays controlled when the bus cannot carry the speed).
+        Some(k) => {
+            let r = k * s.u_dc;
+            let (v, beyond) = if st.fw.weakened {
+                voltage::keep_equivalent(v_ref, v_eq, r)
+            } else {
+                (v_ref, false)
+            };
+            let (v, cut) = voltage::limit_d_priority(v, r);
+            (v, beyond || cut)
+        }
         None => (v_ref, false),
     };
     let rot_out = f
@@ -587,7 +636,8 @@ pub(crate) fn inverter_error(volts: f32, inv_i0: f32, i_ref: AlphaBeta) -> Alpha
 /// The rotor-resistance adaptation's period (crate::adapt): the MRAS on
 /// this sample's current and the realized voltages, and, when the estimate
 /// moved, the flux model's coefficients for the next steps.
-#[inline(always)]
+#[cfg_attr(not(feature = "size"), inline(always))]
+#[cfg_attr(feature = "size", inline(never))]
 fn adapt_rotor(cfg: &DriveConfig, m: &Mras, st: &mut DriveState, f: &Feedback) {
     let x = MrasInput {
         i: f.i_dq,
@@ -602,7 +652,7 @@ fn adapt_rotor(cfg: &DriveConfig, m: &Mras, st: &mut DriveState, f: &Feedback) {
         // frequency gates (a large machine's slow acceleration is where a
         // cold rotor's flux runs off).
         enabled: matches!(st.mode, Mode::Speed | Mode::Position),
-        v_saturated: st.v_saturated,
+        v_saturated: st.v_saturated || st.fw.weakened,
         outer_limited: st.outer_limited && st.mode == Mode::Position,
     };
     if m.step(&mut st.adapt, &x) {
@@ -612,66 +662,12 @@ fn adapt_rotor(cfg: &DriveConfig, m: &Mras, st: &mut DriveState, f: &Feedback) {
     }
 }
 
-/// Limits `v` to the circle of radius `v_max` (V) with d-axis priority: v_d
-/// keeps up to the whole radius, v_q gets what is left. Returns the limited
-/// voltage and whether it was limited. NaN passes through.
-#[inline(always)]
-pub(super) fn limit_d_priority(v: Dq, v_max: f32) -> (Dq, bool) {
-    let v_max2 = v_max * v_max;
-    if v.d * v.d + v.q * v.q <= v_max2 {
-        return (v, false);
-    }
-    let d = math::clamp_sym(v.d, v_max);
-    let q_max = math::sqrt(math::max(v_max2 - d * d, 0.0));
-    (Dq::new(d, math::clamp_sym(v.q, q_max)), true)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn close(a: f32, b: f32) -> bool {
         (a - b).abs() <= 1e-5 * b.abs().max(1.0)
-    }
-
-    #[test]
-    fn inside_the_circle_the_voltage_passes_unchanged() {
-        let v = Dq::new(30.0, 40.0);
-        assert_eq!(limit_d_priority(v, 50.0), (v, false), "on the circle");
-        assert_eq!(limit_d_priority(v, 60.0), (v, false));
-        let v = Dq::new(-300.0, 1.0);
-        assert_eq!(limit_d_priority(v, 310.0), (v, false));
-    }
-
-    #[test]
-    fn the_d_axis_keeps_its_voltage_and_q_gets_what_is_left() {
-        // |v| = 500 V against a 311.77 V circle (540 V/√3): v_d = 100 V
-        // stays, v_q = √(311.77² − 100²) = 295.30 V.
-        let r = 540.0 / 3f32.sqrt();
-        let (v, lim) = limit_d_priority(Dq::new(100.0, 489.9), r);
-        assert!(lim);
-        assert_eq!(v.d, 100.0);
-        assert!(close(v.q, 295.2965), "{}", v.q);
-        assert!(close(v.d.hypot(v.q), r));
-        // The sign of v_q is kept.
-        let (v, _) = limit_d_priority(Dq::new(-100.0, -489.9), r);
-        assert_eq!(v.d, -100.0);
-        assert!(close(v.q, -295.2965), "{}", v.q);
-        // Inside the circle in q but not in total: q is cut to 240 V.
-        let (v, lim) = limit_d_priority(Dq::new(180.0, 250.0), 300.0);
-        assert!(lim);
-        assert_eq!(v.d, 180.0);
-        assert!(close(v.q, 240.0), "{}", v.q);
-    }
-
-    #[test]
-    fn a_d_request_beyond_the_radius_takes_all_of_it() {
-        let (v, lim) = limit_d_priority(Dq::new(400.0, 50.0), 300.0);
-        assert!(lim);
-        assert_eq!((v.d, v.q), (300.0, 0.0));
-        let (v, _) = limit_d_priority(Dq::new(-400.0, -50.0), 300.0);
-        assert_eq!(v.d, -300.0);
-        assert!(v.q.abs() == 0.0);
     }
 
     #[test]
@@ -689,11 +685,5 @@ mod tests {
             e.alpha.abs() < 1e-5 && close(e.beta, 2.0 * 3.0 / 3f32.sqrt()),
             "{e:?}"
         );
-    }
-
-    #[test]
-    fn nan_passes_through_the_limit() {
-        let (v, _) = limit_d_priority(Dq::new(f32::NAN, 1.0), 300.0);
-        assert!(v.d.is_nan());
     }
 }

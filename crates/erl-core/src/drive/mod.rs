@@ -33,9 +33,10 @@
 //!    calibration averages the offsets.
 //! 8. Current SMCs (26)–(35) or PIs, on the predicted current when the
 //!    computation delay is compensated → v_dq*.
-//! 9. The d-priority limit, inverse Park at the angle the voltage will be
-//!    applied at, SVM → duties and the realized voltage, which the state
-//!    keeps and the current loop's anti-windup uses.
+//! 9. The voltage limit (keeping the equivalent control), inverse Park at
+//!    the angle the voltage will be applied at, SVM → duties and the
+//!    realized voltage, which the state keeps and the current loop's
+//!    anti-windup uses.
 //! 10. Flux model (5) and slip angle (7)–(8); output check.
 //!
 //! Every controller is called the same way ([`Controller`]): `output`, then
@@ -60,6 +61,7 @@ mod phase_open;
 mod protection;
 mod settings;
 mod state;
+mod voltage;
 
 pub use commissioning::{CommissionDone, CommissionStage};
 pub use config::{CurrentCtl, DriveConfig, SpeedCtl};

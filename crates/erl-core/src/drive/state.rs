@@ -103,6 +103,8 @@ pub struct DriveState {
     pub(super) current_pi: CurrentPiState,
     pub(super) outer_tick: u32,
     pub(super) i_ref: Dq,
+    /// i_sq* before the voltage bound (A): what the weakener aims at.
+    pub(super) i_sq_demand: f32,
     pub(super) i_ref_prev: Dq,
     pub(super) i_ref_dot: Dq,
     pub(super) outer_limited: bool,
@@ -168,6 +170,7 @@ impl DriveState {
             current_pi: CurrentPiState::default(),
             outer_tick: 0,
             i_ref: Dq::default(),
+            i_sq_demand: 0.0,
             i_ref_prev: Dq::default(),
             i_ref_dot: Dq::default(),
             outer_limited: false,
@@ -204,6 +207,7 @@ impl DriveState {
         self.v_applied = Dq::default();
         self.i_ref_prev = Dq::new(0.0, 0.0);
         self.i_ref_dot = Dq::default();
+        self.i_sq_demand = 0.0;
     }
 
     /// Enters closed-loop control. Bumpless: position control starts by
