@@ -30,7 +30,8 @@
 //!   stays in [i_sd,min, i_sd,rated] (anti-windup: it turns back the sample
 //!   the reserve does).
 //!
-//! i_sd* = clamp(min(i_sd,rated, i_sd,ff) + integral, i_sd,min, i_sd,rated).
+//! i_sd,t = clamp(min(i_sd,rated, i_sd,ff) + integral, i_sd,min, i_sd,rated),
+//! and i_sd* = i_sd,t but where a lagging flux is forced down (below).
 //! Below base speed with reserve the feed-forward is above rated, so base =
 //! rated, the integral's upper bound is 0 and it rises to 0 and stays there:
 //! i_sd* = i_sd,rated exactly.

@@ -102,9 +102,9 @@ pub(super) fn outer_loop(
 /// whether it was limited. The SMCs' reference (25) or (41) is limited to
 /// their i_sq_max, or, while the field is weakened, to the weakener's limit
 /// (the current circle and maximum torque per volt, crate::weakening), and
-/// with a weakener to the torque currents whose voltage fits at the present
-/// flux (FieldWeakener::i_sq_voltage_bounds), the circle first; the speed
-/// SMC's integral holds whenever a limit acts.
+/// then, towards zero, to the torque currents whose voltage fits at the
+/// present flux (FieldWeakener::i_sq_voltage_bounds, computed while the
+/// field is weakened); the speed SMC's integral holds whenever a limit acts.
 #[inline(always)]
 fn torque_current(
     cfg: &DriveConfig,

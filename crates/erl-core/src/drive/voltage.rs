@@ -1,6 +1,7 @@
-//! The voltage limit and what the drive does about it: the limit itself,
-//! which keeps the current controllers' equivalent control (stage 9), the
-//! torque-current bounds whose voltage fits at the present flux.
+//! The voltage limit and what the drive does about it: the limit itself
+//! (stage 9: the d-priority circle, and while the field is weakened the
+//! equivalent control kept ahead of it) and the torque-current bounds whose
+//! voltage fits at the present flux.
 
 use super::config::DriveConfig;
 use super::protection::Sensed;
@@ -55,10 +56,10 @@ pub(super) fn bound(i: &mut f32, limited: &mut bool, bounds: (f32, f32), demand:
 /// The voltage limit while the field is weakened, ahead of the d-priority
 /// circle (which then takes only rounding): `v` = `v_eq` + w limited to the
 /// circle of radius `v_max` (V) keeping the equivalent control: v = v_eq +
-/// λ·w with the largest λ ≤ 1 that fits, |v_eq + λw| = v_max. The equivalent control is the voltage the
-/// machine needs for the reference's trajectory; cutting the correction w
-/// instead leaves the steady state balanced and each axis' correction of
-/// its own sign. The d-priority circle cut v_q first when a d switching term
+/// λ·w with the largest λ ≤ 1 that fits, |v_eq + λw| = v_max. The
+/// equivalent control is the voltage the machine needs for the reference's
+/// trajectory; cutting the correction w instead leaves the steady state
+/// balanced and each axis' correction of its own sign. The d-priority circle cut v_q first when a d switching term
 /// swung out, so at the limit (the weakened field) the q current lost its
 /// voltage, ran backwards and tripped. Where v_eq alone does not fit (the
 /// flux too high for the speed), `v_eq` is returned for the d-priority
