@@ -61,6 +61,11 @@ pub struct GateShare {
     /// The share of those periods with the estimate frozen (neither
     /// adapting nor settling).
     pub frozen_share: f64,
+    /// The share of those periods in which every condition held but the
+    /// filters were still settling (the estimate did not move either): a
+    /// gate that closes for a sample every few milliseconds keeps the
+    /// estimate here with a small frozen share.
+    pub settling_share: f64,
     /// The most frequent reason it was frozen (erl-core's `MrasGate`
     /// name), if it was.
     pub main_reason: Option<&'static str>,
@@ -90,6 +95,7 @@ pub fn gate_share(rows: &[Row]) -> Option<GateShare> {
         .map(MrasGate::name);
     Some(GateShare {
         frozen_share: (n - running) as f64 / n as f64,
+        settling_share: counts[MrasGate::Settling as usize] as f64 / n as f64,
         main_reason,
     })
 }
@@ -254,10 +260,11 @@ pub fn lines(m: &RotorMetrics) -> String {
     if let Some(g) = &m.gates_loaded {
         let _ = writeln!(
             s,
-            "  R_r estimate frozen {:.1} % of the loaded running{}",
+            "  R_r estimate frozen {:.1} % of the loaded running{}, settling {:.1} %",
             100.0 * g.frozen_share,
             g.main_reason
-                .map_or(String::new(), |r| format!(", mostly {r}"))
+                .map_or(String::new(), |r| format!(", mostly {r}")),
+            100.0 * g.settling_share
         );
     }
     for (name, w) in [

@@ -150,6 +150,35 @@ fn the_speed_anti_windup_is_designed_unless_the_file_gives_one() {
     assert_eq!(e.key, "controller.speed.anti_windup", "{e}");
 }
 
+/// The design's adaptation reaches the scenario: its gains for the rotor,
+/// its current floor for the motor, its frequency floor for the board and
+/// its transient gate on the filtered lag (dropped once, the gate closed on
+/// the slip's ripple and kept the estimate settling on 19 of 200 generated
+/// motors' warming runs); a file's own gains win.
+#[test]
+fn the_designed_adaptation_reaches_the_scenario() {
+    use erl_core::adapt::{MrasSettings, RotorAdaptation};
+    let path = "scenarios/designed/krause-3hp-speed.toml";
+    let mras = |set: &[(String, String)]| match Scenario::load(path, set)
+        .unwrap()
+        .case
+        .drive
+        .rotor_adaptation
+    {
+        RotorAdaptation::Mras(m) => m,
+        RotorAdaptation::Off => panic!("adaptation off"),
+    };
+    let d = MrasSettings::DEFAULT;
+    let designed = mras(&[]);
+    assert!(designed.filtered_gate);
+    assert_ne!(designed.k_i, d.k_i);
+    assert_ne!(designed.i_sq_min, d.i_sq_min);
+    assert!(designed.omega_s_min >= d.omega_s_min);
+    let own = mras(&[("controller.rotor_adaptation.k_i".into(), "12.5".into())]);
+    assert_eq!(own.k_i, 12.5);
+    assert!(own.filtered_gate);
+}
+
 /// The design's errors name the scenario key.
 #[test]
 fn design_errors_name_the_key() {

@@ -192,10 +192,11 @@ fn adaptation(tree: toml::Table) -> Result<(f64, String), String> {
     let rm = rotor_metrics::compute(&sc, &run);
     let gates = rm.gates_loaded.map_or(String::new(), |g| {
         format!(
-            " (estimate frozen {:.0} % of the loaded time{})",
+            " (estimate frozen {:.0} % of the loaded time{}, settling {:.0} %)",
             100.0 * g.frozen_share,
             g.main_reason
-                .map_or(String::new(), |r| format!(", mostly {r}"))
+                .map_or(String::new(), |r| format!(", mostly {r}")),
+            100.0 * g.settling_share
         )
     });
     rm.flux_after_loaded_second

@@ -221,6 +221,9 @@ pub(super) fn settings(
                 k_i,
                 k_p,
                 i_sq_min,
+                // The design's transient gate on the filtered lag unless
+                // the file asks for it.
+                filtered_gate: f.filtered_gate || d.filtered_gate,
                 ..f
             })
         }
