@@ -87,19 +87,31 @@ fn the_firmwares_drive_runs_the_speed_steps_on_the_ipm15b_at_390_v() {
     let (_, m) = run(&sc);
     common::assert_speed_steps_bounds_with_flux(&m, 3.5);
     // Three fixed shunts need the duty limited to keep every window at
-    // least dead time + Tnoise + Trise wide (95.5 %): then 100 rad/s at
-    // rated flux and 10 N·m needs more than the limited voltage, and the
-    // drive stays safe but sags there while it tracks 50 rad/s; with the
-    // field weakened it holds 100 rad/s too.
+    // least dead time + Tnoise + Trise wide (95.5 %): at rated flux (the
+    // weakener off) the 100 rad/s segment then runs on the limited circle,
+    // 0.955·390 V/√3 = 215 V, and still holds the reference; with the field
+    // weakened it holds it with reserve.
     let mut capped = sc;
     capped.case.drive.sensing = erl_drive::core::CurrentSensing::ThreePhase;
     capped.case.drive.svm.duty_max = 1.0 - STEVAL_IPM15B.min_low_side_window();
     let mut rated = capped.clone();
     rated.case.drive.field_weakening = erl_drive::core::weakening::FieldWeakeningSettings::Off;
-    let (_, m) = run(&rated);
+    let (r, m) = run(&rated);
     assert!(m.fault.is_none(), "{:?}", m.fault);
-    assert!(m.steps[0].steady_state_error_max > 1.0, "{:?}", m.steps[0]);
-    assert!(m.steps[1].steady_state_error_max < 0.05, "{:?}", m.steps[1]);
+    let limited = (1.0 - f64::from(STEVAL_IPM15B.min_low_side_window())) * 390.0 / 3f64.sqrt();
+    let u_max = r
+        .rows
+        .iter()
+        .filter(|x| x.t > 0.2 && x.t < 0.35)
+        .map(|x| x.u_sd.hypot(x.u_sq))
+        .fold(0.0f64, f64::max);
+    assert!(
+        u_max > 0.99 * limited && u_max < 1.01 * limited,
+        "{u_max} V against {limited} V"
+    );
+    for s in &m.steps {
+        assert!(s.steady_state_error_max < 0.05, "{s:?}");
+    }
     let (_, m) = run(&capped);
     assert!(m.fault.is_none(), "{:?}", m.fault);
     assert!(m.weakening.is_some());
@@ -151,7 +163,31 @@ fn on_rectified_230_v_mains_the_paper_motor_holds_100_rad_s_by_weakening_the_fie
     // holds it.
     let mut rated = on_the_ipm15b(325.0);
     rated.case.drive.field_weakening = erl_drive::core::weakening::FieldWeakeningSettings::Off;
-    let (_, m) = run(&rated);
+    let (r, m) = run(&rated);
+    {
+        let seg: Vec<_> = r.rows.iter().filter(|x| x.t > 1.1 && x.t < 1.4).collect();
+        let dmax = seg
+            .iter()
+            .map(|x| x.duty.iter().cloned().fold(0.0f64, f64::max))
+            .fold(0.0f64, f64::max);
+        let dspan = seg
+            .iter()
+            .map(|x| {
+                let mx = x.duty.iter().cloned().fold(0.0f64, f64::max);
+                let mn = x.duty.iter().cloned().fold(1.0f64, f64::min);
+                mx - mn
+            })
+            .fold(0.0f64, f64::max);
+        let umax = seg
+            .iter()
+            .map(|x| x.u_sd.hypot(x.u_sq))
+            .fold(0.0f64, f64::max);
+        let umean = seg.iter().map(|x| x.u_sd.hypot(x.u_sq)).sum::<f64>() / seg.len() as f64;
+        eprintln!(
+            "DEBUG dmax {dmax} dspan {dspan} umax {umax} umean {umean} n {}",
+            seg.len()
+        );
+    }
     assert!(m.fault.is_none(), "{:?}", m.fault);
     assert!(m.steps[0].steady_state_error_max > 1.0, "{:?}", m.steps[0]);
     // 50 rad/s is within reach.

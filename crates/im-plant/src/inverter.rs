@@ -138,15 +138,26 @@ impl Inverter {
     fn run_averaged(&self, plant: &mut Plant, d: [f64; 3], t_s: f64) {
         let i = plant.phase_currents();
         let u_dc = plant.u_dc();
-        let mut offset = [0.0; 3];
-        for k in 0..3 {
-            offset[k] = -sign(i[k]) * (self.p.dead_time / t_s * u_dc + self.p.v_device);
-        }
         let frac = [
             d[0].clamp(0.0, 1.0),
             d[1].clamp(0.0, 1.0),
             d[2].clamp(0.0, 1.0),
         ];
+        // The dead time takes t_d from the high time when the current
+        // leaves the leg and adds it when it enters, within the period: a
+        // pulse narrower than t_d is swallowed, as in the switching model.
+        let lost = self.p.dead_time / t_s;
+        let mut offset = [0.0; 3];
+        for k in 0..3 {
+            let dead = if i[k] > 0.0 {
+                -lost.min(frac[k])
+            } else if i[k] < 0.0 {
+                lost.min(1.0 - frac[k])
+            } else {
+                0.0
+            };
+            offset[k] = dead * u_dc - sign(i[k]) * self.p.v_device;
+        }
         plant.integrate(&Excitation::Legs { frac, offset }, t_s, self.p.h_max);
     }
 
@@ -185,6 +196,13 @@ impl Inverter {
         }
         sort_edges(&mut edges[..n]);
         let t_d = self.p.dead_time;
+        // The gate command of each leg: a delayed edge takes effect only if
+        // the command still asks for it when the dead time has run out. A
+        // pulse narrower than the dead time is swallowed, as a timer's
+        // dead-time generator does (the switch it delays is never turned
+        // on); applied regardless, the late edge set the pole for the rest
+        // of the period.
+        let mut command = state;
         let mut t = 0.0;
         let mut next = 0;
         while next < n {
@@ -192,10 +210,15 @@ impl Inverter {
             next += 1;
             self.segment(plant, state, e.t - t);
             t = e.t;
+            if !e.command {
+                if command[e.leg] == e.high {
+                    state[e.leg] = e.high;
+                }
+                continue;
+            }
+            command[e.leg] = e.high;
             let i = plant.phase_currents();
-            let delayed = e.command
-                && t_d > 0.0
-                && ((e.high && i[e.leg] >= 0.0) || (!e.high && i[e.leg] < 0.0));
+            let delayed = t_d > 0.0 && ((e.high && i[e.leg] >= 0.0) || (!e.high && i[e.leg] < 0.0));
             if delayed {
                 // The diode holds the pole for the dead time.
                 let at = (e.t + t_d).min(t_s);

@@ -113,6 +113,48 @@ fn switching_model_reproduces_the_duty_volt_seconds() {
     );
 }
 
+/// A pulse narrower than the dead time is swallowed: with the current
+/// leaving the leg the pole stays low for the whole period, in both models
+/// (a timer's dead-time generator never turns the delayed switch on).
+#[test]
+fn a_pulse_narrower_than_the_dead_time_is_swallowed() {
+    for model in [InverterModel::Switching, InverterModel::Averaged] {
+        let inv = InverterParams {
+            model,
+            dead_time: 1e-6,
+            v_device: 0.0,
+            h_max: 2e-4,
+        }
+        .try_build()
+        .unwrap();
+        let t_s = 2e-4;
+        let mut plant = Plant::new(PlantParams {
+            mechanics: Mechanics::FixedSpeed,
+            ..PlantParams::PAPER
+        })
+        .unwrap();
+        // A current out of leg a.
+        for _ in 0..20 {
+            inv.run_period(&mut plant, Some([0.6, 0.4, 0.4]), t_s);
+        }
+        assert!(
+            plant.phase_currents()[0] > 0.5,
+            "{:?}",
+            plant.phase_currents()
+        );
+        let mut narrow = plant.clone();
+        let mut low = plant.clone();
+        // 0.4 µs high against 1 µs of dead time, and the leg held low.
+        inv.run_period(&mut narrow, Some([0.002, 0.0, 0.0]), t_s);
+        inv.run_period(&mut low, Some([0.0, 0.0, 0.0]), t_s);
+        let (a, b) = (narrow.fluxes().psi_s, low.fluxes().psi_s);
+        // Had the pole gone high for the rest of the period: about
+        // (2/3)·540 V·100 µs = 36 mWb on α.
+        let d = (a[0] - b[0]).hypot(a[1] - b[1]);
+        assert!(d < 1e-6, "{model:?}: {d} Wb apart");
+    }
+}
+
 #[test]
 fn safe_state_opens_the_stator() {
     let mut plant = Plant::new(PlantParams::PAPER).unwrap();
