@@ -278,7 +278,8 @@ pub enum MrasGate {
     CurrentLimit = 3,
     /// The frame speed moves faster than `d_omega_max` (a transient).
     Transient = 4,
-    /// |ω_s| below `omega_s_min`: the inverter's voltage error hides R_r.
+    /// |ω_s| below `omega_s_min`·max(1, |i_sq|/(2·i_sd)): the inverter's voltage
+    /// error hides R_r.
     LowFrequency = 5,
     /// |i_sq| below `i_sq_min`: without load Q does not depend on R_r.
     LowCurrent = 6,
@@ -372,7 +373,25 @@ pub struct MrasInput {
     /// The position loop is at its current limit (the drive passes it in
     /// position control only).
     pub outer_limited: bool,
+    /// In position control: the frequency floor rises with the current
+    /// ratio beyond [`RHO_REF`] (a move's braking and a held position under
+    /// load run at a low frame speed with a high ratio).
+    pub position: bool,
 }
+
+/// The torque-to-flux current ratio |i_sq|/i_sd above which the frequency
+/// floor rises in proportion, in position control: a voltage error δv in
+/// the reference model moves Q by up to δv·|i|, against Q ≈ E·i_sd (E the
+/// back-EMF), while the error's sensitivity to R_r, 2ρ²/(1 + ρ²)·(…),
+/// stops growing; so beyond ρ ≈ 2 the same voltage error reads as an R_r
+/// error growing with ρ, and the floor is |ω_s| ≥ ω_s,min·max(1, ρ/2).
+/// Without it a 1.6 MW machine's estimate rose 15 % during the braking of
+/// a 240° move at ρ ≈ 5 (its flux 18 % low after the move). In speed
+/// control a full-torque ramp passes the low frame speeds quickly, and
+/// there the estimate's early start is what a cold rotor needs (with the
+/// rule in speed control too, one more of 200 generated motors' cold
+/// starts failed its ±3 % and two ran further off, 5.2 % and 8.5 %).
+pub const RHO_REF: f32 = 2.0;
 
 #[inline(always)]
 fn clamp(x: f32, lo: f32, hi: f32) -> f32 {
@@ -452,7 +471,13 @@ impl Mras {
             MrasGate::CurrentLimit
         } else if !(math::abs(lag) <= self.d_omega_max) {
             MrasGate::Transient
-        } else if !(math::abs(x.omega_s) >= self.omega_s_min) {
+        } else if !(math::abs(x.omega_s) * RHO_REF * math::abs(i_m.d)
+            >= self.omega_s_min
+                * math::max(
+                    RHO_REF * math::abs(i_m.d),
+                    if x.position { math::abs(i_m.q) } else { 0.0 },
+                ))
+        {
             MrasGate::LowFrequency
         } else if !(math::abs(i_m.q) >= self.i_sq_min) {
             MrasGate::LowCurrent
@@ -529,6 +554,7 @@ mod tests {
             enabled: false,
             v_saturated: false,
             outer_limited: false,
+            position: false,
         };
         for _ in 0..400 {
             c.step(&mut st, &x);
@@ -568,8 +594,18 @@ mod tests {
             enabled: true,
             v_saturated: false,
             outer_limited: false,
+            position: false,
         };
         let cases = [
+            // ρ = 31/6.19 = 5: in position control the floor is 5·5/2 =
+            // 12.5 rad/s.
+            (
+                MrasInput {
+                    position: true,
+                    ..run(12.0, 31.0)
+                },
+                MrasGate::LowFrequency,
+            ),
             (run(212.0, 0.5), MrasGate::LowCurrent), // no load
             (run(2.0, 7.0), MrasGate::LowFrequency), // near ω_s = 0
             (
@@ -623,6 +659,12 @@ mod tests {
         c.step(&mut st, &jump);
         assert_eq!(st.gate, MrasGate::Transient);
         assert_eq!(st.valid_steps, 0);
+        // In speed control the same point is above the floor of 5 rad/s.
+        let mut sp = c.initial();
+        for _ in 0..5000 {
+            c.step(&mut sp, &run(12.0, 31.0));
+        }
+        assert_ne!(sp.gate, MrasGate::LowFrequency);
         for code in 0..=8 {
             let g = MrasGate::from_code(code).unwrap();
             assert_eq!(g as u8, code, "{}", g.name());
@@ -643,6 +685,7 @@ mod tests {
             enabled: true,
             v_saturated: false,
             outer_limited: false,
+            position: false,
         };
         let mut last = st.r_r;
         for _ in 0..50_000 {

@@ -654,6 +654,7 @@ fn adapt_rotor(cfg: &DriveConfig, m: &Mras, st: &mut DriveState, f: &Feedback) {
         enabled: matches!(st.mode, Mode::Speed | Mode::Position),
         v_saturated: st.v_saturated || st.fw.weakened,
         outer_limited: st.outer_limited && st.mode == Mode::Position,
+        position: st.mode == Mode::Position,
     };
     if m.step(&mut st.adapt, &x) {
         cfg.flux
