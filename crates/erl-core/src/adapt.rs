@@ -471,12 +471,10 @@ impl Mras {
             MrasGate::CurrentLimit
         } else if !(math::abs(lag) <= self.d_omega_max) {
             MrasGate::Transient
-        } else if !(math::abs(x.omega_s) * RHO_REF * math::abs(i_m.d)
-            >= self.omega_s_min
-                * math::max(
-                    RHO_REF * math::abs(i_m.d),
-                    if x.position { math::abs(i_m.q) } else { 0.0 },
-                ))
+        } else if !(math::abs(x.omega_s) >= self.omega_s_min)
+            || (x.position
+                && !(math::abs(x.omega_s) * RHO_REF * math::abs(i_m.d)
+                    >= self.omega_s_min * math::abs(i_m.q)))
         {
             MrasGate::LowFrequency
         } else if !(math::abs(i_m.q) >= self.i_sq_min) {
