@@ -134,3 +134,43 @@ fn motors_that_once_failed_commission_and_meet_the_bounds() {
         }
     }
 }
+
+/// Generated motors whose designed drive once failed a duty of
+/// `motorspace::duties` and holds them now, each checked on all of them
+/// (the rotor warming at 1/3 and 2/3 rated speed, the cold start, the
+/// weakening): seed 1's 80 (15.5 kW, 230 V: its q current loop, at
+/// ρ = 1.5 for the dead time, and the speed loop ran a period-2 cycle at
+/// 2/3 rated speed, the flux 9.6 % off under the warming), 197 (15 kW:
+/// the scenario had dropped the designed MRAS's filtered gate, the estimate
+/// held `settling` and the flux 7.7 % off) and 103 (its weakened current
+/// peaked at 1.43 × the limit on a plant that let pulses narrower than the
+/// dead time through).
+#[test]
+fn motors_that_once_failed_a_duty_hold_them() {
+    for index in [80, 197, 103] {
+        let (m, b, tree) = sweep::scenario_of(1, index);
+        let r = sweep::check(
+            index,
+            m,
+            b,
+            tree,
+            &sweep::Bounds::DEFAULT,
+            sweep::Checks::All,
+        );
+        assert_eq!(r.verdict, Verdict::Pass, "motor {index}");
+        let d = r.duties.expect("the duties ran");
+        for (what, e) in [
+            ("warming 1/3", d.warming[0]),
+            ("warming 2/3", d.warming[1]),
+            ("cold start", d.cold),
+        ] {
+            let e = e.expect("ran");
+            assert!(e <= 3.0, "motor {index}: {what} flux {e:.2} %");
+        }
+        let (held, i_ratio) = d.weakening.expect("ran");
+        assert!(
+            held <= 0.01 && i_ratio <= 1.1,
+            "motor {index}: {held} {i_ratio}"
+        );
+    }
+}

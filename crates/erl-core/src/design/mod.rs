@@ -469,14 +469,14 @@ pub fn design_with(
         i_sq_max,
     };
     let v_dead = rules::dead_time_voltage(board.u_dc, board.dead_time, t_s);
-    let rho = |base: f32| rules::rho(base, &m, v_dead, i_sd, t_s);
+    let rho = |base: f32, cap: f32| rules::rho(base, cap, &m, v_dead, i_sd, t_s);
     s.current_speed = CurrentSmcSettings {
-        reaching_d: current(rho(rules::RHO_D)),
-        reaching_q: current(rho(rules::RHO_Q)),
+        reaching_d: current(rho(rules::RHO_D, rules::RHO_MAX)),
+        reaching_q: current(rho(rules::RHO_Q, rules::RHO_Q_MAX)),
     };
     s.current_position = CurrentSmcSettings {
-        reaching_d: current(rho(rules::RHO_POSITION)),
-        reaching_q: current(rho(rules::RHO_POSITION)),
+        reaching_d: current(rho(rules::RHO_POSITION, rules::RHO_MAX)),
+        reaching_q: current(rho(rules::RHO_POSITION, rules::RHO_Q_MAX)),
     };
     s.observer = observer;
     s.voltage_limit = VoltageLimit::DPriority {

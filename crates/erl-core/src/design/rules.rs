@@ -20,6 +20,10 @@ pub const RHO_D: f32 = 1.0;
 /// The largest ρ the dead-time rule may raise a loop to: a margin of 4/3 to
 /// the sampled loop's stability limit ρ = 2 (§4).
 pub const RHO_MAX: f32 = 1.5;
+/// The largest ρ of a q-axis loop: the torque current closes the speed or
+/// position loop, and the closed current loop's gain at the Nyquist
+/// frequency, ρ/(2 − ρ), must not exceed 1 there (§4).
+pub const RHO_Q_MAX: f32 = 1.0;
 /// The steady current offset the dead time's voltage error may leave inside
 /// a layer, as a fraction of i_sd* (§4).
 pub const FLUX_OFFSET: f32 = 0.01;
@@ -155,11 +159,11 @@ pub fn dead_time_voltage(u_dc: f32, dead_time: f32, t_s: f32) -> f32 {
 /// carry leaves an offset v_dead/(ρ·σL_s/T_s) in the current (in i_sd the
 /// flux's, in i_sq the torque's, which the position loop has no integral to
 /// remove); ρ is raised from `base` until that offset is
-/// [`FLUX_OFFSET`]·i_sd*, at most to [`RHO_MAX`] (§4).
-pub fn rho(base: f32, m: &MotorModel, v_dead: f32, i_sd: f32, t_s: f32) -> f32 {
+/// [`FLUX_OFFSET`]·i_sd*, at most to `cap` (§4).
+pub fn rho(base: f32, cap: f32, m: &MotorModel, v_dead: f32, i_sd: f32, t_s: f32) -> f32 {
     let deadbeat = m.sigma_l_s / t_s;
     let need = v_dead / (FLUX_OFFSET * i_sd * deadbeat);
-    math::max(base, math::min(need, RHO_MAX))
+    math::max(base, math::min(need, cap))
 }
 
 /// Boundary-layer width ε (A) that gives the inside-the-layer gain

@@ -397,15 +397,17 @@ fn designs_build_for_motors_from_half_a_kilowatt_to_fifty() {
                     crate::reaching::Switching::Sign => f32::INFINITY,
                 };
                 let deadbeat = m.sigma_l_s / board.t_s;
-                for r in [
-                    s.current_speed.reaching_d,
-                    s.current_speed.reaching_q,
-                    s.current_position.reaching_d,
-                    s.current_position.reaching_q,
+                // The torque current's loop at most deadbeat (its Nyquist
+                // gain ρ/(2 − ρ) ≤ 1 inside the speed and position loops).
+                for (r, rho_max) in [
+                    (s.current_speed.reaching_d, rules::RHO_MAX),
+                    (s.current_speed.reaching_q, rules::RHO_Q_MAX),
+                    (s.current_position.reaching_d, rules::RHO_MAX),
+                    (s.current_position.reaching_q, rules::RHO_Q_MAX),
                 ] {
                     assert!(
-                        g(r) <= rules::RHO_MAX * 1.0001 * deadbeat,
-                        "{p} W: k/eps {} > {deadbeat}",
+                        g(r) <= rho_max * 1.0001 * deadbeat,
+                        "{p} W: k/eps {} > {rho_max} × {deadbeat}",
                         g(r)
                     );
                     assert!(r.k <= d.v_max * 1.0001);
