@@ -203,6 +203,7 @@ impl MrasSettings {
             omega_s_min,
             i_sq_min,
             d_omega_max: omega_s_dot_max * tau,
+            d_omega_brake: math::min(omega_s_dot_max, BRAKING_OMEGA_S_DOT_MAX) * tau,
             filtered_gate: self.filtered_gate,
             settle_steps: (settle / t_s) as u32,
             r_lo: r_min * p.r_r,
@@ -241,6 +242,7 @@ pub struct Mras {
     omega_s_min: f32,
     i_sq_min: f32,
     d_omega_max: f32,
+    d_omega_brake: f32,
     filtered_gate: bool,
     settle_steps: u32,
     r_lo: f32,
@@ -377,7 +379,23 @@ pub struct MrasInput {
     /// ratio beyond [`RHO_REF`] (a move's braking and a held position under
     /// load run at a low frame speed with a high ratio).
     pub position: bool,
+    /// The torque acts against the speed (braking): the transient gate is
+    /// then at most [`BRAKING_OMEGA_S_DOT_MAX`].
+    pub braking: bool,
 }
+
+/// The largest |dω_s/dt| at which the estimate runs while braking (rad/s²,
+/// electrical), whatever `omega_s_dot_max` allows a ramp that drives: a
+/// braking ramp runs the frame speed down towards the frequency floor at
+/// full current, where the sampled models' disagreement and the voltage
+/// errors weigh most. On a generated 4 kW, 230 V, two-pole motor the
+/// estimate read during a full-torque reversal rose 10 % in 20 ms (the
+/// gate widened by the design for its acceleration, 3,700 rad/s²), and
+/// the flux fell 5 % below its reference; with braking ramps gated at the
+/// shipped 300 rad/s² it stayed within 1.7 %. A driving ramp keeps the
+/// design's gate: a large machine's slow, full-torque acceleration is
+/// where a cold rotor's estimate must run.
+pub const BRAKING_OMEGA_S_DOT_MAX: f32 = 300.0;
 
 /// The torque-to-flux current ratio |i_sq|/i_sd above which the frequency
 /// floor rises in proportion, in position control: a voltage error δv in
@@ -469,7 +487,13 @@ impl Mras {
             MrasGate::VoltageLimit
         } else if x.outer_limited {
             MrasGate::CurrentLimit
-        } else if !(math::abs(lag) <= self.d_omega_max) {
+        } else if !(math::abs(lag)
+            <= if x.braking {
+                self.d_omega_brake
+            } else {
+                self.d_omega_max
+            })
+        {
             MrasGate::Transient
         } else if !(math::abs(x.omega_s) >= self.omega_s_min)
             || (x.position
@@ -553,6 +577,7 @@ mod tests {
             v_saturated: false,
             outer_limited: false,
             position: false,
+            braking: false,
         };
         for _ in 0..400 {
             c.step(&mut st, &x);
@@ -593,6 +618,7 @@ mod tests {
             v_saturated: false,
             outer_limited: false,
             position: false,
+            braking: false,
         };
         let cases = [
             // ρ = 31/6.19 = 5: in position control the floor is 5·5/2 =
@@ -684,6 +710,7 @@ mod tests {
             v_saturated: false,
             outer_limited: false,
             position: false,
+            braking: false,
         };
         let mut last = st.r_r;
         for _ in 0..50_000 {
@@ -692,6 +719,42 @@ mod tests {
             last = st.r_r;
         }
         assert!((st.r_r - 2.5 * m.params.r_r).abs() < 1e-4, "{}", st.r_r);
+    }
+
+    #[test]
+    fn a_braking_ramp_is_a_transient_where_a_driving_one_is_not() {
+        let m = MotorParams::PAPER.try_build().unwrap();
+        let c = MrasSettings {
+            omega_s_dot_max: 2000.0,
+            ..MrasSettings::DEFAULT
+        }
+        .try_build(&m, 2e-4, 1)
+        .unwrap();
+        // A ramp of 1,000 rad/s², between the braking gate and the
+        // widened one, under load at ρ ≈ 1.
+        let ramp = |braking: bool| {
+            let mut st = c.initial();
+            let mut omega_s = 100.0f32;
+            for _ in 0..2000 {
+                omega_s += 1000.0 * 2e-4;
+                let x = MrasInput {
+                    i: Dq::new(6.19, 7.0),
+                    v_new: Dq::new(-50.0, 300.0),
+                    omega_s,
+                    psi_rd: 0.99,
+                    psi_linear: 0.99,
+                    enabled: true,
+                    v_saturated: false,
+                    outer_limited: false,
+                    position: false,
+                    braking,
+                };
+                c.step(&mut st, &x);
+            }
+            st.gate
+        };
+        assert_eq!(ramp(true), MrasGate::Transient);
+        assert_eq!(ramp(false), MrasGate::Adapting);
     }
 
     #[test]

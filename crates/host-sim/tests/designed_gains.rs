@@ -154,7 +154,8 @@ fn the_speed_anti_windup_is_designed_unless_the_file_gives_one() {
 /// its current floor for the motor, its frequency floor for the board and
 /// its transient gate on the filtered lag (dropped once, the gate closed on
 /// the slip's ripple and kept the estimate settling on 19 of 200 generated
-/// motors' warming runs); a file's own gains win.
+/// motors' warming runs) and its gate's rate for the motor's ramp; a file's
+/// own values win.
 #[test]
 fn the_designed_adaptation_reaches_the_scenario() {
     use erl_core::adapt::{MrasSettings, RotorAdaptation};
@@ -174,9 +175,15 @@ fn the_designed_adaptation_reaches_the_scenario() {
     assert_ne!(designed.k_i, d.k_i);
     assert_ne!(designed.i_sq_min, d.i_sq_min);
     assert!(designed.omega_s_min >= d.omega_s_min);
+    assert!(designed.omega_s_dot_max >= d.omega_s_dot_max);
     let own = mras(&[("controller.rotor_adaptation.k_i".into(), "12.5".into())]);
     assert_eq!(own.k_i, 12.5);
     assert!(own.filtered_gate);
+    let own = mras(&[(
+        "controller.rotor_adaptation.omega_s_dot_max".into(),
+        "250.0".into(),
+    )]);
+    assert_eq!(own.omega_s_dot_max, 250.0);
 }
 
 /// The design's errors name the scenario key.

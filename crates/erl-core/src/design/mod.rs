@@ -511,6 +511,7 @@ pub fn design_with(
             filtered_gate: true,
             k_p: rules::MRAS_K_P,
             k_i: rules::mras_k_i(params.l_r / params.r_r, t_s),
+            omega_s_dot_max: rules::mras_transient_gate(m.n_p, a_acc, mras.omega_s_dot_max),
             i_sq_min: rules::MRAS_RHO_MIN * i_sd,
             omega_s_min: math::max(
                 mras.omega_s_min,

@@ -434,6 +434,25 @@ pub fn mras_frequency_floor(v_dead: f32, l_r_over_l_m: f32, psi_r: f32, omega_sl
     )
 }
 
+/// The MRAS's transient gate passes a torque-limited ramp up to this
+/// multiple of its frame acceleration.
+pub const MRAS_RAMP_MARGIN: f32 = 1.5;
+
+/// The MRAS's transient gate (rad/s², electrical): [`MRAS_RAMP_MARGIN`]
+/// times the frame's acceleration `n_p`·`a_ramp` in a ramp at the torque
+/// limit (`a_ramp` (rad/s², mechanical): the limit's torque with the
+/// design's load against the inertia), and at least `floor` (rad/s²).
+/// The gate is there for current steps, whose slip step moves the
+/// filtered frame speed's lag by ρ/T_r within a few periods; a ramp at
+/// constant current changes neither the models' currents nor their
+/// difference, and the first full-current acceleration is where an
+/// identified R_r a few per cent off moves the flux most (i_sq/i_sd ≈ 5:
+/// R_r 3 % low gave a 1.34 MW machine's flux +3.1 % with the gate at
+/// 300 rad/s², which its 540 rad/s² ramp closed; +1.9 % with it open).
+pub fn mras_transient_gate(n_p: f32, a_ramp: f32, floor: f32) -> f32 {
+    math::max(floor, MRAS_RAMP_MARGIN * n_p * a_ramp)
+}
+
 /// The MRAS's integral gain (1/s) for the rotor time constant `tau_r` (s):
 /// k_p/τ_r, so the PI's zero sits on the rotor's lag and the adaptation's
 /// loop crosses over at its sensitivity times k_p/τ_r, a fixed fraction of

@@ -477,6 +477,18 @@ fn the_designed_drive_s_additions_on_known_numbers() {
     let residual = 10.0 * rules::MRAS_RESIDUAL_SHARE * v_dead * p.l_r / (p.l_m * p.psi_r_ref);
     let slip = rules::MRAS_SLIP_GUARD * d.rated.slip * d.rated.omega_e;
     assert!(m.filtered_gate);
+    // The transient gate passes a ramp at the torque limit under the
+    // design's load, with its margin (at least the default's).
+    let ramp = p.n_p as f32 * (d.t_max + d.t_load) / p.j;
+    assert!(
+        close(
+            m.omega_s_dot_max,
+            (rules::MRAS_RAMP_MARGIN * ramp).max(300.0),
+            1e-5
+        ),
+        "{} {ramp}",
+        m.omega_s_dot_max
+    );
     assert!(residual > 1.0 && slip > 1.0, "{residual} {slip}");
     assert!(
         close(m.omega_s_min, residual.max(slip).max(5.0), 1e-5),

@@ -216,8 +216,16 @@ pub(super) fn settings(
             } else {
                 d.i_sq_min
             };
+            // The design's transient gate for the motor's torque-limited
+            // ramp unless the file gives its own.
+            let omega_s_dot_max = if f.omega_s_dot_max != default.omega_s_dot_max {
+                f.omega_s_dot_max
+            } else {
+                d.omega_s_dot_max
+            };
             RotorAdaptation::Mras(MrasSettings {
                 omega_s_min: f.omega_s_min.max(d.omega_s_min),
+                omega_s_dot_max,
                 k_i,
                 k_p,
                 i_sq_min,
