@@ -178,6 +178,12 @@ const OMEGA_S_MIN: f32 = 1.0;
 /// made faster, so without overshoot).
 const FORCING: f32 = 3.0;
 
+/// How far (a fraction of i_sd,rated) the flux's magnetizing current may lag
+/// the target i_sd,t before the integral stops rising: within it the loop
+/// runs as designed, beyond it the rising flux's reserve is not the steady
+/// one.
+const RISE_LAG: f32 = 0.05;
+
 /// A validated field weakener.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FieldWeakener {
@@ -308,6 +314,17 @@ impl FieldWeakener {
         let base = math::min(ff, self.i_sd_rated);
         let e = v_avail - v_demand;
         let d = math::clamp_sym(self.g_t_s_over_l_s * inv_w * e, self.step_max);
+        // Not up while the flux lags the target it was given: the reserve
+        // of a flux still rising towards i_sd* overstates the reserve it
+        // will leave (the rotor's lag, τ_r, is the loop's), and integrating
+        // it raised i_sd* past the steady need after a deceleration, the
+        // flux overshooting onto the voltage limit.
+        let i_flux = math::min(x.psi_linear * self.inv_l_m, self.i_sd_rated);
+        let d = if d > 0.0 && i_flux < st.i_sd_target - RISE_LAG * self.i_sd_rated {
+            0.0
+        } else {
+            d
+        };
         // Anti-windup: the sum stays in [i_sd,min, i_sd,rated], so the
         // integral turns the sample the reserve does.
         st.integral = math::max(
@@ -329,7 +346,6 @@ impl FieldWeakener {
         // deceleration) rises with τ_r, and forcing it would raise the
         // voltage the falling speed has not yet freed.
         st.weakened = base < self.i_sd_rated;
-        let i_flux = math::min(x.psi_linear * self.inv_l_m, self.i_sd_rated);
         let lag = math::max(i_flux - math::max(target, base), 0.0);
         // The forced part moves by at most the integral's step per sample
         // (a rotor time constant is hundreds of samples): the feed-forward's
@@ -530,6 +546,36 @@ mod tests {
         // Below its target: the target itself, at once.
         w.step(&mut st, &x(0.2), None);
         assert_eq!(st.i_sd_ref, st.i_sd_target);
+    }
+
+    #[test]
+    fn the_target_does_not_rise_while_the_flux_lags_it() {
+        let (m, w) = weakener();
+        // Weakened at 310 rad/s, then a reserve (a deceleration): the
+        // voltage far below the limit.
+        let x = |psi_linear: f32| WeakeningInput {
+            v: Dq::new(-20.0, 60.0),
+            v_max: 325.0 / 3f32.sqrt(),
+            omega_s: 310.0,
+            i_sq_ref: 3.0,
+            psi_linear,
+        };
+        let mut st = WeakeningState::rated(m.i_sd_ref);
+        st.integral = -2.0;
+        w.step(&mut st, &x(m.params.l_m * 2.0), None);
+        let held = st.i_sd_target;
+        // The flux's magnetizing current 0.5 A below the target: held.
+        let lagging = m.params.l_m * (held - 0.5);
+        for _ in 0..500 {
+            w.step(&mut st, &x(lagging), None);
+        }
+        assert_eq!(st.i_sd_target, held);
+        // The flux caught up (within 5 % of rated): the target rises.
+        for _ in 0..500 {
+            let caught_up = x(m.params.l_m * st.i_sd_target);
+            w.step(&mut st, &caught_up, None);
+        }
+        assert!(st.i_sd_target > held + 0.1, "{} {held}", st.i_sd_target);
     }
 
     #[test]
