@@ -20,7 +20,7 @@ use erl_core::{
 };
 
 use crate::commission::Commissioning;
-use crate::fmt::{Fixed, fixed, sci};
+use crate::fmt::{Fixed, Seconds, fixed, sci};
 use crate::params::{NO_NAMEPLATE, NameplateField, ParamId};
 use crate::profile::{BoardMismatch, BoardProfile};
 use crate::protocol::{self, ModeArg, OutLine, ProtoError, Request};
@@ -478,16 +478,7 @@ impl Console {
 /// exact at any uptime (an `f32` of seconds would lose the milliseconds
 /// after four hours).
 fn seconds(out: &mut OutLine, ns: u64, decimals: u32) {
-    put!(out, ns / 1_000_000_000);
-    if decimals > 0 {
-        let _ = out.push('.');
-        let frac = ns % 1_000_000_000;
-        let mut div = 100_000_000;
-        for _ in 0..decimals.min(9) {
-            let _ = out.push((b'0' + (frac / div % 10) as u8) as char);
-            div /= 10;
-        }
-    }
+    put!(out, Seconds(ns, decimals));
 }
 
 /// `<kind> t=<s> value=<v> limit=<l>`.

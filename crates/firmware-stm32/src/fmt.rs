@@ -135,6 +135,20 @@ pub fn parse_f32(b: &[u8]) -> Option<f32> {
     Some(if negative { -v } else { v })
 }
 
+/// `(n / 10, n % 10)` in 32-bit divisions, 16 bits at a time (each
+/// partial dividend is below 10·2¹⁶): the M4 has no 64-bit divide, and the
+/// library's 64-bit division costs a call per digit.
+fn div10(n: u64) -> (u64, u8) {
+    let mut q = 0u64;
+    let mut r = 0u32;
+    for shift in [48u32, 32, 16, 0] {
+        let part = (r << 16) | ((n >> shift) as u32 & 0xffff);
+        q |= u64::from(part / 10) << shift;
+        r = part % 10;
+    }
+    (q, r as u8)
+}
+
 /// A number's text, built by hand (no `core::fmt` machinery) and then
 /// written out in one `write_str`, so that the formatting code exists once
 /// in the image however many writers use it.
@@ -165,18 +179,32 @@ impl Text {
     }
 
     /// `n` in decimal, at least `width` digits (zero-padded).
-    fn push_uint(&mut self, mut n: u64, width: usize) {
+    fn push_uint(&mut self, n: u64, width: usize) {
+        self.push_point(n, width, 0, 0);
+    }
+
+    /// `n` in decimal, at least `min_len` digits, with a decimal point
+    /// `point` digits from its right, of which the first `keep` are
+    /// written (truncated; no point when `keep` is 0): `(12345, 1, 3, 2)`
+    /// is `12.34`, `(5, 1, 3, 3)` is `0.005`.
+    pub(crate) fn push_point(&mut self, mut n: u64, min_len: usize, point: usize, keep: usize) {
         let mut digits = [0u8; 20];
         let mut k = 0;
-        while n > 0 || k < width.max(1) {
-            digits[k % 20] = b'0' + (n % 10) as u8;
-            n /= 10;
+        while k < 20 && (n > 0 || k < min_len.max(point + 1)) {
+            let (q, r) = div10(n);
+            digits[k] = b'0' + r;
+            n = q;
             k += 1;
-            if k == 20 {
-                break;
-            }
         }
-        for &d in digits[..k].iter().rev() {
+        for (i, &d) in digits[..k].iter().enumerate().rev() {
+            if i < point {
+                if i + keep < point {
+                    break;
+                }
+                if i + 1 == point {
+                    self.push(b'.');
+                }
+            }
             self.push(d);
         }
     }
@@ -266,16 +294,15 @@ fn sci_text(t: &mut Text, v: f32) {
     let (mut d, e) = best;
     let mut p = p_best;
     // Trailing zeros (only possible when the 9-digit fallback was used).
-    while p > 1 && d % 10 == 0 {
-        d /= 10;
+    while p > 1 {
+        let (q, r) = div10(d);
+        if r != 0 {
+            break;
+        }
+        d = q;
         p -= 1;
     }
-    let scale = POW10[p as usize - 1] as u64;
-    t.push(b'0' + (d / scale) as u8);
-    if p > 1 {
-        t.push(b'.');
-        t.push_uint(d % scale, p as usize - 1);
-    }
+    t.push_point(d, 1, p as usize - 1, p as usize - 1);
     t.push(b'e');
     t.push_int(e);
 }
@@ -293,12 +320,7 @@ fn fixed_text(t: &mut Text, v: f32, decimals: u32) {
     if v < 0.0 && n != 0 {
         t.push(b'-');
     }
-    let scale = POW10[decimals as usize] as u64;
-    t.push_uint(n / scale, 1);
-    if decimals > 0 {
-        t.push(b'.');
-        t.push_uint(n % scale, decimals as usize);
-    }
+    t.push_point(n, 1, decimals as usize, decimals as usize);
 }
 
 /// Writes `v` in the shortest scientific form that [`parse_f32`] reads back
@@ -385,6 +407,20 @@ impl Piece for usize {
     }
 }
 
+/// A time in nanoseconds as seconds with `decimals` (≤ 9) digits after the
+/// point, truncated: `Seconds(1_234_567_890, 4)` is `1.2345`.
+#[derive(Clone, Copy, Debug)]
+pub struct Seconds(pub u64, pub u32);
+
+impl Piece for Seconds {
+    fn put(&self, out: &mut dyn Write) {
+        let mut t = Text::new();
+        let keep = self.1.min(9) as usize;
+        t.push_point(self.0, 1, 9, keep);
+        let _ = t.write_to(out);
+    }
+}
+
 impl Piece for Sci {
     fn put(&self, out: &mut dyn Write) {
         let _ = write_sci(out, self.0);
@@ -424,6 +460,37 @@ pub fn sci(out: &mut impl Write, v: f32) {
 mod tests {
     use super::*;
     use std::string::String;
+
+    #[test]
+    fn digits_without_a_64_bit_divide() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        for n in [0u64, 9, 10, 65_535, 655_359, u32::MAX as u64, u64::MAX] {
+            assert_eq!(div10(n), (n / 10, (n % 10) as u8), "{n}");
+        }
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let n = x >> (x % 64);
+            assert_eq!(div10(n), (n / 10, (n % 10) as u8), "{n}");
+        }
+        let text = |n: u64, min: usize, point: usize, keep: usize| {
+            let mut t = Text::new();
+            t.push_point(n, min, point, keep);
+            String::from(core::str::from_utf8(&t.buf[..t.len]).unwrap())
+        };
+        assert_eq!(text(12_345, 1, 3, 2), "12.34");
+        assert_eq!(text(5, 1, 3, 3), "0.005");
+        assert_eq!(text(7, 3, 0, 0), "007");
+        assert_eq!(text(0, 1, 0, 0), "0");
+        assert_eq!(text(u64::MAX, 1, 0, 0), "18446744073709551615");
+        let mut o = String::new();
+        Seconds(1_234_567_890, 4).put(&mut o);
+        Seconds(999_999_999, 0).put(&mut o);
+        Seconds(3_000_000_001, 9).put(&mut o);
+        // "1.2345", then "0", then "3.000000001".
+        assert_eq!(o, "1.234503.000000001");
+    }
 
     fn s(v: f32) -> String {
         let mut o = String::new();
