@@ -654,8 +654,6 @@ fn adapt_rotor(cfg: &DriveConfig, m: &Mras, st: &mut DriveState, f: &Feedback) {
         enabled: matches!(st.mode, Mode::Speed | Mode::Position),
         v_saturated: st.v_saturated || st.fw.weakened,
         outer_limited: st.outer_limited && st.mode == Mode::Position,
-        // Braking (torque against the speed) passes the frame speed
-        // through zero under load in speed control too.
         position: st.mode == Mode::Position,
         // Torque against the speed: a braking ramp is gated as a transient
         // at the shipped rate (adapt::BRAKING_OMEGA_S_DOT_MAX).
