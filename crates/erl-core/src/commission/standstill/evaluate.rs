@@ -57,6 +57,27 @@ impl Standstill {
             l_sigma = l_raw - corr;
             leak = super::super::curve::leakages(l_sigma, l_inc, l_raw_top - corr_top, l_inc_top);
         }
+        // The stator leakage from the probe at the first level, below the
+        // knee: there the T model's L_m‖L_lr is within a few tenths of a
+        // per cent of the one at the rated point's secant, whatever the
+        // split, so the rated L_σ (`super::super::referred`) carries the
+        // probe's measurement and the split only through that small
+        // difference. The two injections, deep in saturation, leave
+        // L_m‖L_lr far below the rated one: referred from there with a
+        // split a third off, L_σ was 6.5 % short on a 1.6 MW machine.
+        let l_ls = {
+            let (l_inc_p, corr_p) = branch(&curve, self.levels[0].i.abs() as f32);
+            let l_sigma_probe = f64::from(self.l_probe) - corr_p;
+            let l_ls =
+                l_sigma_probe - super::super::curve::transient_inductance(0.0, leak.1, l_inc_p);
+            // A probe far from the injections' L_σ (noise, or no probe) is
+            // not used.
+            if l_ls > 0.0 && (l_sigma_probe - l_sigma).abs() < 0.3 * l_sigma {
+                l_ls
+            } else {
+                leak.0
+            }
+        };
         let mut out = StandstillResult {
             r_s: r_s as f32,
             inverter_error: fit.a as f32,
@@ -65,7 +86,7 @@ impl Standstill {
             r_hf: r_hf as f32,
             r_r: curve.r_r as f32,
             r_rotor: curve.r_rotor as f32,
-            l_ls: leak.0 as f32,
+            l_ls: l_ls as f32,
             l_lr: leak.1 as f32,
             r_r_spread: curve.spread as f32,
             curve_i: [0.0; LEVELS_MAX],
