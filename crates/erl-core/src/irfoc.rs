@@ -163,12 +163,25 @@ impl FluxModel {
         self.curve.as_ref()
     }
 
-    /// L_m·i_M(ψ) (Wb) on the model's curve; ψ without one.
+    /// L_m·i_M(ψ, i_sq) (Wb) on the model's curve, with the torque
+    /// current `i_sq` (A) that cross-saturates it
+    /// ([`Curve::loaded_current`]); ψ without one.
     #[inline(always)]
-    pub fn linear_flux(&self, psi: f32) -> f32 {
+    pub fn linear_flux(&self, psi: f32, i_sq: f32) -> f32 {
         match &self.curve {
             None => psi,
-            Some(c) => self.l_m * c.current(psi),
+            Some(c) => self.l_m * c.loaded_current(psi, i_sq),
+        }
+    }
+
+    /// The d current (A) that rated flux needs beyond i_sd,rated while the
+    /// stator carries the torque current `i_sq` (A): χ_r·i_sq² on a curve
+    /// (cross-saturation), 0 without one.
+    #[inline(always)]
+    pub fn cross_saturation(&self, i_sq: f32) -> f32 {
+        match &self.curve {
+            None => 0.0,
+            Some(c) => c.chi_rated() * i_sq * i_sq,
         }
     }
 
@@ -181,7 +194,8 @@ impl FluxModel {
     }
 
     /// Advances the flux (5) and the slip angle by one sample period with the
-    /// d-axis current i_sd (A) and the slip set by
+    /// d-axis current i_sd (A), the q-axis current i_sq (A) that
+    /// cross-saturates the curve, and the slip set by
     /// [`update_speed`](Self::update_speed). `curved`: the next sample runs
     /// on the curve, if the model has one (not while magnetizing: in the
     /// boosted rise the machine's main flux runs L_lr·i_r above its rotor
@@ -190,11 +204,11 @@ impl FluxModel {
     /// at the hand-over, and the flux started 3.2 % short).
     #[cfg_attr(not(feature = "size"), inline(always))]
     #[cfg_attr(feature = "size", inline(never))]
-    pub fn advance(&self, st: &mut FluxState, i_sd: f32, curved: bool) {
+    pub fn advance(&self, st: &mut FluxState, i_sd: f32, i_sq: f32, curved: bool) {
         // With a curve, dψ/dt = R_R·(i_sd − i_M(ψ)): L_m·i_M(ψ) in place of ψ.
         st.psi_rd += st.decay * (self.l_m * i_sd - st.psi_linear);
         st.psi_linear = if curved {
-            self.linear_flux(st.psi_rd)
+            self.linear_flux(st.psi_rd, i_sq)
         } else {
             st.psi_rd
         };
@@ -217,7 +231,7 @@ mod tests {
         let n = (m.t_r / t_s) as usize; // one time constant
         for _ in 0..n {
             fm.update_speed(&mut st, 0.0, 0.0);
-            fm.advance(&mut st, m.i_sd_ref, true);
+            fm.advance(&mut st, m.i_sd_ref, 0.0, true);
         }
         let t = n as f32 * t_s;
         let expect = 0.99 * (1.0 - libm::expf(-t / m.t_r));
@@ -241,7 +255,7 @@ mod tests {
             fm.update_speed(&mut st, 7.0, 100.0);
             turned += (st.omega_s * t_s) as f64;
             theta_m += 100.0 * t_s as f64;
-            fm.advance(&mut st, m.i_sd_ref, true);
+            fm.advance(&mut st, m.i_sd_ref, 0.0, true);
         }
         fm.update_angle(&mut st, ((2.0 * theta_m) % core::f64::consts::TAU) as f32);
         // 1 s at 2·100 + 12.24 rad/s.

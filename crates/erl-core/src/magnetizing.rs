@@ -22,6 +22,30 @@
 //! the T model), which a curve alone does not carry. For the same reason
 //! the flux model leaves the curve aside while magnetizing
 //! ([`FluxModel::advance`](crate::irfoc::FluxModel::advance)).
+//!
+//! # Cross-saturation
+//! Commissioning measures the curve at DC, with no torque current. Under
+//! load the T model's main flux also carries a q part: with ψ_rq = 0 the
+//! rotor current is i_rq ≈ −k·i_sq (k = L_m/L_r), so the magnetizing
+//! current has i_mq = i_sq + i_rq ≈ (1 − k)·i_sq and the main flux the
+//! q component L_q·i_sq (in the curve's inverse-Γ scale), L_q = k²·L_lr.
+//! The main path saturates on the magnitude |ψ_m| ≈ ψ + (L_q i_sq)²/(2ψ),
+//! so the d current that holds the rotor flux ψ is
+//!
+//! i_sd = ψ·Γ(|ψ_m|) ≈ i_M(ψ) + χ(ψ)·i_sq², χ = ½·L_q²·dΓ/dψ,
+//!
+//! first order in (L_q i_sq/ψ)², a few hundredths at full current on a
+//! typical machine. χ comes from each segment's slope, and at ψ_r* from the
+//! slope of the parabola through the points either side of it (a measured
+//! point above rated flux is used only there). The split of the
+//! leakage is poorly observable at standstill, so L_q is taken from L_σ:
+//! L_σ = L_ls + k·L_lr, and with equal leakages (IEEE Std 112's split for
+//! design A and B machines) L_q = k·L_σ/2, k = L_M/(L_M + L_σ/2). A split of
+//! 40/60 moves χ by ±45 %, and the flux error it leaves by as much of a
+//! small quantity. On a generated 880 kW, 4.16 kV machine at full current
+//! (i_sq = 4.5·i_M), the rotor flux fell 2.4 % at rated i_sd*; with the
+//! flux model and i_sd* on i_M + χ·i_sq² the drive holds it within 1.9 %
+//! through the speed steps, where it had reached −3.7 %.
 
 use crate::error::ParamError;
 use crate::math;
@@ -94,6 +118,8 @@ impl MagnetizingCurve {
             n: 0,
             psi: [0.0; KNOTS],
             gamma: [0.0; KNOTS],
+            h: 0.0,
+            s_rated: 0.0,
             l_sigma,
         };
         let mut ok = n <= CURVE_POINTS;
@@ -101,6 +127,8 @@ impl MagnetizingCurve {
         // The points below ψ_r* are a prefix (ψ increases, or the curve is
         // refused): they keep their index.
         let mut below = 0;
+        // The first point above ψ_r*: (ψ, Γ).
+        let mut above = None;
         for k in 0..n.min(CURVE_POINTS) {
             let (i, psi) = (self.i[k], self.psi[k]);
             let gamma = i / psi;
@@ -114,6 +142,8 @@ impl MagnetizingCurve {
                 c.psi[k] = psi;
                 c.gamma[k] = gamma;
                 below = k + 1;
+            } else if psi > psi_ref && above.is_none() {
+                above = Some((psi, gamma));
             }
         }
         if !ok {
@@ -127,6 +157,33 @@ impl MagnetizingCurve {
         c.psi[j] = psi_ref;
         c.gamma[j] = 1.0 / l_m;
         c.n = (j + 1) as u8;
+        // Cross-saturation: χ = ½·L_q²·dΓ/dψ, L_q = k·L_σ/2 with
+        // k = L_M/(L_M + L_σ/2) (the module's documentation). dΓ/dψ at
+        // ψ_r*: the slope of the parabola through the point below it, the
+        // rated point and the point above it; one-sided without one of them.
+        let l_q = 0.5 * l_sigma * l_m / (l_m + 0.5 * l_sigma);
+        c.h = 0.5 * l_q * l_q;
+        let (mut s0, mut w0, mut s1, mut w1) = (0.0, 0.0, 0.0, 0.0);
+        if j > 0 {
+            w0 = psi_ref - c.psi[j - 1];
+            s0 = (c.gamma[j] - c.gamma[j - 1]) / w0;
+        }
+        if let Some((p1, g1)) = above {
+            w1 = p1 - psi_ref;
+            s1 = (g1 - c.gamma[j]) / w1;
+        }
+        if w0 == 0.0 {
+            s0 = s1;
+        }
+        if w1 == 0.0 {
+            s1 = s0;
+        }
+        let s_rated = if w0 + w1 > 0.0 {
+            (s0 * w1 + s1 * w0) / (w0 + w1)
+        } else {
+            0.0
+        };
+        c.s_rated = math::max(s_rated, 0.0);
         Ok(Some(c))
     }
 }
@@ -139,6 +196,11 @@ pub struct Curve {
     psi: [f32; KNOTS],
     /// Inverse secant i_M/ψ at each point (1/H).
     gamma: [f32; KNOTS],
+    /// ½·L_q² (H²): the cross-saturation coefficient is χ = h·dΓ/dψ.
+    h: f32,
+    /// dΓ/dψ at ψ_r* (1/(H·Wb)), used on the segment that ends there and
+    /// above it.
+    s_rated: f32,
     /// L_σ (H).
     l_sigma: f32,
 }
@@ -147,29 +209,52 @@ pub struct Curve {
 const KNOTS: usize = CURVE_POINTS + 1;
 
 impl Curve {
-    /// The inverse secant 1/L(ψ) at `psi` ≥ 0 (Wb, 1/H): linear in ψ
-    /// between points, flat outside them.
+    /// The inverse secant Γ = 1/L(ψ) at `psi` ≥ 0 (Wb, 1/H): linear in ψ
+    /// between points, flat outside them; and dΓ/dψ there for the
+    /// cross-saturation (1/(H·Wb)): the segment's slope, ψ_r*'s on the last
+    /// segment and above it, 0 below the first point.
     #[inline(always)]
-    fn inverse_secant(&self, psi: f32) -> f32 {
+    fn inverse_secant(&self, psi: f32) -> (f32, f32) {
         // 1..=KNOTS by construction; clamped so that no index can fail.
         let n = usize::from(self.n).clamp(1, KNOTS);
         if psi <= self.psi[0] {
-            return self.gamma[0];
+            return (self.gamma[0], 0.0);
         }
         for k in 1..n {
             if psi <= self.psi[k] {
-                let t = (psi - self.psi[k - 1]) / (self.psi[k] - self.psi[k - 1]);
-                return self.gamma[k - 1] + t * (self.gamma[k] - self.gamma[k - 1]);
+                let s = (self.gamma[k] - self.gamma[k - 1]) / (self.psi[k] - self.psi[k - 1]);
+                let g = self.gamma[k - 1] + (psi - self.psi[k - 1]) * s;
+                return (g, if k + 1 < n { s } else { self.s_rated });
             }
         }
-        self.gamma[n - 1]
+        (self.gamma[n - 1], self.s_rated)
     }
 
     /// The magnetizing current of the flux `psi` (Wb): i_M(ψ) = ψ/L(|ψ|),
     /// odd in ψ (A).
-    #[inline(never)]
+    #[inline(always)]
     pub fn current(&self, psi: f32) -> f32 {
-        psi * self.inverse_secant(math::abs(psi))
+        self.loaded_current(psi, 0.0)
+    }
+
+    /// The d current (A) that holds the rotor flux `psi` ≥ 0 (Wb) while the
+    /// stator carries the torque current `i_sq` (A): i_M(ψ) + χ(ψ)·i_sq²
+    /// (cross-saturation, see the module's documentation); i_M(ψ) at ψ ≤ 0.
+    #[inline(never)]
+    pub fn loaded_current(&self, psi: f32, i_sq: f32) -> f32 {
+        let (gamma, slope) = self.inverse_secant(math::abs(psi));
+        let chi = if psi > 0.0 {
+            self.h * math::max(slope, 0.0)
+        } else {
+            0.0
+        };
+        psi * gamma + chi * i_sq * i_sq
+    }
+
+    /// The cross-saturation coefficient at rated flux (1/A): the rated
+    /// flux under the torque current i_sq needs i_sd* + χ·i_sq².
+    pub fn chi_rated(&self) -> f32 {
+        self.h * self.s_rated
     }
 
     /// The d current (A) whose steady state puts the stator flux
@@ -181,17 +266,21 @@ impl Curve {
     pub fn current_for_stator_flux(&self, lambda: f32) -> f32 {
         // 1..=KNOTS by construction; clamped so that no index can fail.
         let n = usize::from(self.n).clamp(1, KNOTS);
-        let g = |k: usize| self.psi[k] * (1.0 + self.l_sigma * self.gamma[k]);
+        // Indices within the arrays, which the compiler sees (no bounds
+        // check in the image).
+        let psi_at = |k: usize| self.psi[k.min(KNOTS - 1)];
+        let gamma_at = |k: usize| self.gamma[k.min(KNOTS - 1)];
+        let g = |k: usize| psi_at(k) * (1.0 + self.l_sigma * gamma_at(k));
         let mut k = 0;
         while k < n && g(k) < lambda {
             k += 1;
         }
         let psi = if k == 0 || k == n {
             let j = if k == 0 { 0 } else { n - 1 };
-            lambda / (1.0 + self.l_sigma * self.gamma[j])
+            lambda / (1.0 + self.l_sigma * gamma_at(j))
         } else {
             let (g0, g1) = (g(k - 1), g(k));
-            self.psi[k - 1] + (lambda - g0) / (g1 - g0) * (self.psi[k] - self.psi[k - 1])
+            psi_at(k - 1) + (lambda - g0) / (g1 - g0) * (psi_at(k) - psi_at(k - 1))
         };
         self.current(psi)
     }
@@ -226,6 +315,99 @@ mod tests {
         assert!((c.current(0.52) - 0.52 / 0.26).abs() < 1e-5);
         // Below the first point the secant is flat: linear through 0.
         assert!((c.current(0.05) / c.current(0.1) - 0.5).abs() < 1e-6);
+    }
+
+    /// A T model with the power-law main flux i_m(ψ_m) = ψ_m/L_m0·(1 +
+    /// (β|ψ_m|)^S) (a generated 880 kW machine's, equal leakages).
+    struct TModel {
+        l_m0: f64,
+        l_l: f64,
+        beta: f64,
+        s: f64,
+    }
+
+    impl TModel {
+        fn main_flux(&self, i_m: f64) -> f64 {
+            let (mut lo, mut hi) = (0.0, 100.0);
+            for _ in 0..200 {
+                let m = 0.5 * (lo + hi);
+                let i = m * (1.0 + (self.beta * m).powf(self.s)) / self.l_m0;
+                if i < i_m { lo = m } else { hi = m }
+            }
+            lo
+        }
+
+        /// The steady rotor flux ψ_rd (Wb) with the stator currents
+        /// (i_sd, i_sq) in its frame: i_rd = 0, and i_rq such that ψ_rq = 0.
+        fn rotor_flux(&self, i_sd: f64, i_sq: f64) -> f64 {
+            let (mut lo, mut hi) = (-i_sq, 0.0);
+            let mut psi_d = 0.0;
+            for _ in 0..200 {
+                let i_rq = 0.5 * (lo + hi);
+                let i_mq = i_sq + i_rq;
+                let i_m = i_sd.hypot(i_mq);
+                let psi = self.main_flux(i_m);
+                psi_d = psi * i_sd / i_m;
+                if psi * i_mq / i_m + self.l_l * i_rq > 0.0 {
+                    hi = i_rq
+                } else {
+                    lo = i_rq
+                }
+            }
+            psi_d
+        }
+    }
+
+    #[test]
+    fn a_torque_current_takes_what_cross_saturation_costs_from_the_flux() {
+        let m = TModel {
+            l_m0: 0.2907,
+            l_l: 0.0065,
+            beta: 0.0977,
+            s: 5.5,
+        };
+        // The DC curve (inverse-Γ: ψ_R = k·ψ_m, k = L_sec/(L_sec + L_lr)).
+        let psi_r = |i: f64| {
+            let psi = m.main_flux(i);
+            psi * (psi / i) / (psi / i + m.l_l)
+        };
+        let i: [f32; 6] = core::array::from_fn(|k| (24.8 * 1.5f64.powi(k as i32)) as f32);
+        let psi: [f32; 6] = core::array::from_fn(|k| psi_r(f64::from(i[k])) as f32);
+        let i_rated = 42.9;
+        let psi_ref = psi_r(i_rated);
+        let l_sec = m.main_flux(i_rated) / i_rated;
+        let l_sigma = m.l_l + l_sec * m.l_l / (l_sec + m.l_l);
+        let c = MagnetizingCurve::from_points(&i, &psi)
+            .try_build((psi_ref / i_rated) as f32, psi_ref as f32, l_sigma as f32)
+            .unwrap()
+            .unwrap();
+        let held = m.rotor_flux(i_rated, 0.0);
+        for i_sq in [100.0f64, 194.0] {
+            // The d current that holds the no-load rotor flux under i_sq.
+            let (mut lo, mut hi) = (i_rated, 2.0 * i_rated);
+            for _ in 0..60 {
+                let x = 0.5 * (lo + hi);
+                if m.rotor_flux(x, i_sq) < held {
+                    lo = x
+                } else {
+                    hi = x
+                }
+            }
+            let exact = lo - i_rated;
+            let model = c.loaded_current(psi_ref as f32, i_sq as f32) - c.current(psi_ref as f32);
+            // At full torque current what the flux loses without it is
+            // worth holding (> 1.5 % of the magnetizing current), and at
+            // both the model carries most of it.
+            assert!(i_sq < 150.0 || exact > 0.015 * i_rated, "{i_sq}: {exact}");
+            let e = (f64::from(model) - exact).abs() / exact;
+            assert!(e < 0.25, "{i_sq}: {model} A vs {exact} A");
+        }
+        assert_eq!(
+            c.loaded_current(psi_ref as f32, 0.0),
+            c.current(psi_ref as f32)
+        );
+        // ψ ≤ 0: none (the flux model at the start of magnetizing).
+        assert_eq!(c.loaded_current(-0.1, 50.0), c.current(-0.1));
     }
 
     #[test]

@@ -80,8 +80,10 @@ pub(super) fn outer_loop(
         }
         Mode::Speed | Mode::Position => {
             // i_sd* from the field weakener every sample (rated when it is
-            // off or has reserve), i_sq* every outer period.
-            st.i_ref.d = st.fw.i_sd_ref;
+            // off or has reserve) plus what the torque current's
+            // cross-saturation takes from the flux (crate::magnetizing),
+            // i_sq* every outer period.
+            st.i_ref.d = st.fw.i_sd_ref + cfg.flux.cross_saturation(st.i_ref.q);
             if st.outer_tick == 0 {
                 let (i_sq_ref, limited) = torque_current(cfg, st, s, omega, sh.theta, f1);
                 st.i_ref.q = i_sq_ref;
@@ -301,7 +303,7 @@ pub(super) fn inverter_off(
         calibrate(cfg, st, &s.raw)?;
     }
     cfg.flux.update_speed(&mut st.flux, f.i_dq.q, f.omega);
-    cfg.flux.advance(&mut st.flux, f.i_dq.d, true);
+    cfg.flux.advance(&mut st.flux, f.i_dq.d, f.i_dq.q, true);
     st.reset_for_inverter_off();
     st.fw = WeakeningState::rated(cfg.motor.i_sd_ref);
     Ok(PwmCommand::Off)
@@ -603,8 +605,12 @@ pub(super) fn advance(
     if let Some(m) = &cfg.adapt {
         adapt_rotor(cfg, m, st, f);
     }
-    cfg.flux
-        .advance(&mut st.flux, f.i_dq.d, st.mode != Mode::Magnetizing);
+    cfg.flux.advance(
+        &mut st.flux,
+        f.i_dq.d,
+        f.i_dq.q,
+        st.mode != Mode::Magnetizing,
+    );
     if st.mode == Mode::Magnetizing
         && st.flux.psi_rd >= cfg.psi_ready
         && let Some(target) = st.target
