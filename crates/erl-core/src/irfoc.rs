@@ -102,10 +102,15 @@ pub struct FluxState {
     pub decay: f32,
     /// L_m/T̂_r (H/s) of the rotor time constant in use: the slip gain of (7).
     pub lm_over_tr: f32,
-    /// L_m·i_M(ψ_rd) (Wb): the flux the present estimate's magnetizing
-    /// current gives on the linear model, which (5) relaxes L_m·i_sd
-    /// towards; ψ_rd itself without a curve.
+    /// L_m·(i_M(ψ_rd) + χ·i_sq²) (Wb): the flux the d current that holds
+    /// the present estimate gives on the linear model, which (5) relaxes
+    /// L_m·i_sd towards; ψ_rd itself without a curve.
     pub psi_linear: f32,
+    /// The curve's cross-saturation coefficient χ(ψ_rd) (1/A) at the
+    /// present estimate ([`Curve::current_and_chi`](crate::magnetizing::Curve::current_and_chi)):
+    /// the flux needs χ·i_sq² more d current under the torque current
+    /// i_sq; 0 without a curve and while magnetizing.
+    pub chi: f32,
 }
 
 impl FluxState {
@@ -163,25 +168,12 @@ impl FluxModel {
         self.curve.as_ref()
     }
 
-    /// L_m·i_M(ψ, i_sq) (Wb) on the model's curve, with the torque
-    /// current `i_sq` (A) that cross-saturates it
-    /// ([`Curve::loaded_current`]); ψ without one.
+    /// L_m·i_M(ψ) (Wb) on the model's curve; ψ without one.
     #[inline(always)]
-    pub fn linear_flux(&self, psi: f32, i_sq: f32) -> f32 {
+    pub fn linear_flux(&self, psi: f32) -> f32 {
         match &self.curve {
             None => psi,
-            Some(c) => self.l_m * c.loaded_current(psi, i_sq),
-        }
-    }
-
-    /// The d current (A) that rated flux needs beyond i_sd,rated while the
-    /// stator carries the torque current `i_sq` (A): χ_r·i_sq² on a curve
-    /// (cross-saturation), 0 without one.
-    #[inline(always)]
-    pub fn cross_saturation(&self, i_sq: f32) -> f32 {
-        match &self.curve {
-            None => 0.0,
-            Some(c) => c.chi_rated() * i_sq * i_sq,
+            Some(c) => self.l_m * c.current(psi),
         }
     }
 
@@ -207,10 +199,12 @@ impl FluxModel {
     pub fn advance(&self, st: &mut FluxState, i_sd: f32, i_sq: f32, curved: bool) {
         // With a curve, dψ/dt = R_R·(i_sd − i_M(ψ)): L_m·i_M(ψ) in place of ψ.
         st.psi_rd += st.decay * (self.l_m * i_sd - st.psi_linear);
-        st.psi_linear = if curved {
-            self.linear_flux(st.psi_rd, i_sq)
-        } else {
-            st.psi_rd
+        (st.psi_linear, st.chi) = match (&self.curve, curved) {
+            (Some(c), true) => {
+                let (i_m, chi) = c.current_and_chi(st.psi_rd);
+                (self.l_m * (i_m + chi * i_sq * i_sq), chi)
+            }
+            _ => (st.psi_rd, 0.0),
         };
         st.inv_psi = 1.0 / math::max(st.psi_rd, self.psi_min);
         st.theta_sl = math::wrap_pi(st.theta_sl + st.omega_sl * self.t_s); // (8)

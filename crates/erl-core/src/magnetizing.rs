@@ -36,16 +36,20 @@
 //!
 //! first order in (L_q i_sq/ψ)², a few hundredths at full current on a
 //! typical machine. χ comes from each segment's slope, and at ψ_r* from the
-//! slope of the parabola through the points either side of it (a measured
-//! point above rated flux is used only there). The split of the
+//! slope of the parabola through the points either side of it, each at
+//! least 5 % of ψ_r* away (a measured point above rated flux is used only
+//! there). The split of the
 //! leakage is poorly observable at standstill, so L_q is taken from L_σ:
 //! L_σ = L_ls + k·L_lr, and with equal leakages (IEEE Std 112's split for
 //! design A and B machines) L_q = k·L_σ/2, k = L_M/(L_M + L_σ/2). A split of
-//! 40/60 moves χ by ±45 %, and the flux error it leaves by as much of a
-//! small quantity. On a generated 880 kW, 4.16 kV machine at full current
-//! (i_sq = 4.5·i_M), the rotor flux fell 2.4 % at rated i_sd*; with the
-//! flux model and i_sd* on i_M + χ·i_sq² the drive holds it within 1.9 %
-//! through the speed steps, where it had reached −3.7 %.
+//! 40/60 or 60/40 moves χ by −36 or +44 %, and the flux error it leaves by as much of a
+//! small quantity. The flux model relaxes towards i_M + χ·i_sq², and the
+//! drive's i_sd* adds χ(ψ̂)·i_sq*² (the present estimate's χ, which is small
+//! on a weakened field's less saturated part of the curve). Measured on
+//! generated machines at full current (i_sq up to 4.5·i_M), the drive's
+//! worst rotor-flux error through the speed steps: a 1.6 MW, 690 V machine
+//! −1.20 % without the term, −0.79 % with it; an 880 kW, 4.16 kV one −2.03
+//! and −1.90 %.
 
 use crate::error::ParamError;
 use crate::math;
@@ -127,7 +131,11 @@ impl MagnetizingCurve {
         // The points below ψ_r* are a prefix (ψ increases, or the curve is
         // refused): they keep their index.
         let mut below = 0;
-        // The first point above ψ_r*: (ψ, Γ).
+        // The slope at ψ_r* from points at least `RATED_SPAN` from it on
+        // each side (ψ, Γ): the last below, the first above. A point next
+        // to ψ_r* (a rated point that falls on a DC level) would make the
+        // slope of a vanishing chord.
+        let mut near_below = None;
         let mut above = None;
         for k in 0..n.min(CURVE_POINTS) {
             let (i, psi) = (self.i[k], self.psi[k]);
@@ -142,7 +150,10 @@ impl MagnetizingCurve {
                 c.psi[k] = psi;
                 c.gamma[k] = gamma;
                 below = k + 1;
-            } else if psi > psi_ref && above.is_none() {
+            }
+            if psi <= (1.0 - RATED_SPAN) * psi_ref {
+                near_below = Some((psi, gamma));
+            } else if psi >= (1.0 + RATED_SPAN) * psi_ref && above.is_none() {
                 above = Some((psi, gamma));
             }
         }
@@ -160,13 +171,14 @@ impl MagnetizingCurve {
         // Cross-saturation: χ = ½·L_q²·dΓ/dψ, L_q = k·L_σ/2 with
         // k = L_M/(L_M + L_σ/2) (the module's documentation). dΓ/dψ at
         // ψ_r*: the slope of the parabola through the point below it, the
-        // rated point and the point above it; one-sided without one of them.
+        // rated point and the point above it (each at least `RATED_SPAN`
+        // away); one-sided without one of them.
         let l_q = 0.5 * l_sigma * l_m / (l_m + 0.5 * l_sigma);
         c.h = 0.5 * l_q * l_q;
         let (mut s0, mut w0, mut s1, mut w1) = (0.0, 0.0, 0.0, 0.0);
-        if j > 0 {
-            w0 = psi_ref - c.psi[j - 1];
-            s0 = (c.gamma[j] - c.gamma[j - 1]) / w0;
+        if let Some((p0, g0)) = near_below {
+            w0 = psi_ref - p0;
+            s0 = (c.gamma[j] - g0) / w0;
         }
         if let Some((p1, g1)) = above {
             w1 = p1 - psi_ref;
@@ -183,7 +195,8 @@ impl MagnetizingCurve {
         } else {
             0.0
         };
-        c.s_rated = math::max(s_rated, 0.0);
+        // Clamped at ≥ 0 where it is used (`current_and_chi`).
+        c.s_rated = s_rated;
         Ok(Some(c))
     }
 }
@@ -204,6 +217,10 @@ pub struct Curve {
     /// L_σ (H).
     l_sigma: f32,
 }
+
+/// The slope of Γ at ψ_r* is read on points at least this fraction of ψ_r*
+/// from it.
+const RATED_SPAN: f32 = 0.05;
 
 /// Points of a built curve: the measured ones below ψ_r*, and ψ_r*.
 const KNOTS: usize = CURVE_POINTS + 1;
@@ -234,27 +251,29 @@ impl Curve {
     /// odd in ψ (A).
     #[inline(always)]
     pub fn current(&self, psi: f32) -> f32 {
-        self.loaded_current(psi, 0.0)
+        self.current_and_chi(psi).0
     }
 
-    /// The d current (A) that holds the rotor flux `psi` ≥ 0 (Wb) while the
-    /// stator carries the torque current `i_sq` (A): i_M(ψ) + χ(ψ)·i_sq²
-    /// (cross-saturation, see the module's documentation); i_M(ψ) at ψ ≤ 0.
+    /// i_M(ψ) (A) and the cross-saturation coefficient χ(ψ) (1/A) at the
+    /// flux `psi` (Wb): the d current that holds ψ ≥ 0 while the stator
+    /// carries the torque current i_sq is i_M(ψ) + χ(ψ)·i_sq² (see the
+    /// module's documentation); χ = 0 at ψ ≤ 0.
     #[inline(never)]
-    pub fn loaded_current(&self, psi: f32, i_sq: f32) -> f32 {
+    pub fn current_and_chi(&self, psi: f32) -> (f32, f32) {
         let (gamma, slope) = self.inverse_secant(math::abs(psi));
         let chi = if psi > 0.0 {
             self.h * math::max(slope, 0.0)
         } else {
             0.0
         };
-        psi * gamma + chi * i_sq * i_sq
+        (psi * gamma, chi)
     }
 
-    /// The cross-saturation coefficient at rated flux (1/A): the rated
-    /// flux under the torque current i_sq needs i_sd* + χ·i_sq².
-    pub fn chi_rated(&self) -> f32 {
-        self.h * self.s_rated
+    /// i_M(ψ) + χ(ψ)·i_sq² (A): the d current that holds the rotor flux
+    /// `psi` (Wb) under the torque current `i_sq` (A).
+    pub fn loaded_current(&self, psi: f32, i_sq: f32) -> f32 {
+        let (i, chi) = self.current_and_chi(psi);
+        i + chi * i_sq * i_sq
     }
 
     /// The d current (A) whose steady state puts the stator flux

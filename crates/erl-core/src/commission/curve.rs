@@ -381,11 +381,13 @@ fn median(x: &mut [f64]) -> f64 {
             j -= 1;
         }
     }
+    // The middle one, or the mean of the middle two (0 for none).
     let n = x.len();
+    let hi = x.get(n / 2).copied().unwrap_or(0.0);
     if n % 2 == 1 {
-        x[n / 2]
+        hi
     } else {
-        0.5 * (x[n / 2 - 1] + x[n / 2])
+        0.5 * (x.get(n.wrapping_sub(1) / 2).copied().unwrap_or(0.0) + hi)
     }
 }
 

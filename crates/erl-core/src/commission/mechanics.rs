@@ -287,7 +287,12 @@ impl Mechanics {
             if dt.abs() < 0.2 * f64::from(s.t_max) && self.accel < 1e4 {
                 self.accel *= 2.0;
             } else {
-                self.j[self.pairs] = (dt / (a - a_down)) as f32;
+                // `pairs` stays below the array's length (the stage ends
+                // at `s.pairs`, validated at most that): `get_mut`, so the
+                // image keeps no bounds check.
+                if let Some(slot) = self.j.get_mut(self.pairs) {
+                    *slot = (dt / (a - a_down)) as f32;
+                }
                 self.pairs += 1;
             }
             if self.pairs >= s.pairs as usize {
@@ -306,7 +311,7 @@ impl Mechanics {
 
     fn finish(&mut self) -> Result<(), IdError> {
         let s = self.p.s;
-        let js = &self.j[..self.pairs];
+        let js = self.j.get(..self.pairs).unwrap_or(&self.j);
         let j = js.iter().sum::<f32>() / js.len() as f32;
         if !(j > 0.0) {
             return Err(IdError::new(Stage::Mechanics, Reason::Implausible, j));

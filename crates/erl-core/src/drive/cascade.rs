@@ -81,9 +81,9 @@ pub(super) fn outer_loop(
         Mode::Speed | Mode::Position => {
             // i_sd* from the field weakener every sample (rated when it is
             // off or has reserve) plus what the torque current's
-            // cross-saturation takes from the flux (crate::magnetizing),
-            // i_sq* every outer period.
-            st.i_ref.d = st.fw.i_sd_ref + cfg.flux.cross_saturation(st.i_ref.q);
+            // cross-saturation takes from the present flux estimate
+            // (χ(ψ̂)·i_sq*², crate::magnetizing), i_sq* every outer period.
+            st.i_ref.d = st.fw.i_sd_ref + st.flux.chi * st.i_ref.q * st.i_ref.q;
             if st.outer_tick == 0 {
                 let (i_sq_ref, limited) = torque_current(cfg, st, s, omega, sh.theta, f1);
                 st.i_ref.q = i_sq_ref;

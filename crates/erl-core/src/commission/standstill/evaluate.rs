@@ -58,21 +58,27 @@ impl Standstill {
             leak = super::super::curve::leakages(l_sigma, l_inc, l_raw_top - corr_top, l_inc_top);
         }
         // The stator leakage from the probe at the first level, below the
-        // knee: there the T model's L_m‖L_lr is within a few tenths of a
-        // per cent of the one at the rated point's secant, whatever the
-        // split, so the rated L_σ (`super::super::referred`) carries the
-        // probe's measurement and the split only through that small
-        // difference. The two injections, deep in saturation, leave
-        // L_m‖L_lr far below the rated one: referred from there with a
-        // split a third off, L_σ was 6.5 % short on a 1.6 MW machine.
+        // knee, when the split matters: there the T model's L_m‖L_lr is
+        // within a few tenths of a per cent of the one at the rated point's
+        // secant, whatever the split, so the rated L_σ
+        // (`super::super::referred`) carries the split only through that
+        // small difference. The −I_max/2 injection, deep in saturation on a
+        // large machine, leaves L_m‖L_lr far below the rated one: referred
+        // from there with a split a third off, L_σ was 6.5 % short on a
+        // 1.6 MW machine. Where the two biases' L_m‖L_lr differ by under
+        // 1 % of L_σ (a machine that saturates little at I_max/2), the
+        // injection's longer, larger measurement is kept (the probe's is
+        // within 0.5 % on the linear machines).
         let l_ls = {
             let (l_inc_p, corr_p) = branch(&curve, self.levels[0].i.abs() as f32);
             let l_sigma_probe = f64::from(self.l_probe) - corr_p;
-            let l_ls =
-                l_sigma_probe - super::super::curve::transient_inductance(0.0, leak.1, l_inc_p);
-            // A probe far from the injections' L_σ (noise, or no probe) is
-            // not used.
-            if l_ls > 0.0 && (l_sigma_probe - l_sigma).abs() < 0.3 * l_sigma {
+            let par_p = super::super::curve::transient_inductance(0.0, leak.1, l_inc_p);
+            let l_ls = l_sigma_probe - par_p;
+            // The injection's L_m‖L_lr is L_σ − L_ls of its split. A probe
+            // far from the injection's L_σ (noise, or no probe) is not used
+            // either.
+            let split_matters = (par_p - (l_sigma - leak.0)).abs() > 0.01 * l_sigma;
+            if split_matters && l_ls > 0.0 && (l_sigma_probe - l_sigma).abs() < 0.3 * l_sigma {
                 l_ls
             } else {
                 leak.0
