@@ -28,6 +28,8 @@ impl ParamPath {
 
     /// The same path inside `outer`: `outer.path`.
     #[must_use]
+    // An index loop, not `copy_from_slice`: its length check is the image's.
+    #[allow(clippy::manual_memcpy)]
     pub fn within(self, outer: &'static str) -> Self {
         let len = self.len as usize;
         if len >= Self::DEPTH {
@@ -35,7 +37,11 @@ impl ParamPath {
         }
         let mut segments = [""; Self::DEPTH];
         segments[0] = outer;
-        segments[1..=len].copy_from_slice(&self.segments[..len]);
+        // Index by index: the compiler sees each within the arrays (no
+        // length check in the image).
+        for k in 0..len.min(Self::DEPTH - 1) {
+            segments[k + 1] = self.segments[k];
+        }
         Self {
             segments,
             len: (len + 1) as u8,

@@ -240,6 +240,9 @@ fn digits(x: f64, p: u32) -> (u64, i32) {
     // First guess from the binary exponent (77/256 ≈ log₁₀ 2), then fix it.
     let e2 = ((x.to_bits() >> 52) & 0x7ff) as i32 - 1023;
     let mut e = (e2 * 77) >> 8;
+    // p in 1..=22 (the callers ask for a few digits); clamped so that the
+    // image keeps no bounds check.
+    let p = p.clamp(1, 22);
     let lo = POW10[p as usize - 1] as u64;
     let hi = POW10[p as usize] as u64;
     let mut d = 0;
