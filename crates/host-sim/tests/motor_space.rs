@@ -49,10 +49,10 @@ fn forty_generated_motors_commission_and_meet_the_bounds() {
             r.i_peak_ratio
         );
         // Identification, as regression guards around what this sample
-        // measures (worst R_s +0.08 %, L_σ −4.5 %, R_R −4.4 %, L_M +1.4 %,
-        // J +6.4 %; docs/commissioning.md, "The motor space"): R_s within
-        // 1 %, L_σ and R_R within 6 %, L_M within 4 %, J within 8 %.
-        for (k, bound) in [0.01, 0.06, 0.06, 0.04, 0.08].into_iter().enumerate() {
+        // measures (worst R_s +0.05 %, L_σ −1.3 %, R_R −4.1 %, L_M +1.4 %,
+        // J +6.3 %; docs/commissioning.md, "The motor space"): R_s within
+        // 1 %, L_σ within 3 %, R_R within 6 %, L_M within 4 %, J within 8 %.
+        for (k, bound) in [0.01, 0.03, 0.06, 0.04, 0.08].into_iter().enumerate() {
             let e = r.errors[k].expect("identified");
             assert!(
                 e.abs() <= bound,
