@@ -168,15 +168,6 @@ impl FluxModel {
         self.curve.as_ref()
     }
 
-    /// L_m·i_M(ψ) (Wb) on the model's curve; ψ without one.
-    #[inline(always)]
-    pub fn linear_flux(&self, psi: f32) -> f32 {
-        match &self.curve {
-            None => psi,
-            Some(c) => self.l_m * c.current(psi),
-        }
-    }
-
     /// The frame speed (7) for the present state: sets `omega_sl` and
     /// `omega_s` from i_sq (A) and the mechanical speed Ω (rad/s).
     #[inline(always)]
@@ -197,7 +188,8 @@ impl FluxModel {
     #[cfg_attr(not(feature = "size"), inline(always))]
     #[cfg_attr(feature = "size", inline(never))]
     pub fn advance(&self, st: &mut FluxState, i_sd: f32, i_sq: f32, curved: bool) {
-        // With a curve, dψ/dt = R_R·(i_sd − i_M(ψ)): L_m·i_M(ψ) in place of ψ.
+        // With a curve, dψ/dt = R_R·(i_sd − i_M(ψ) − χ(ψ)·i_sq²): L_m·(i_M +
+        // χ·i_sq²) in place of ψ (crate::magnetizing, "Cross-saturation").
         st.psi_rd += st.decay * (self.l_m * i_sd - st.psi_linear);
         (st.psi_linear, st.chi) = match (&self.curve, curved) {
             (Some(c), true) => {

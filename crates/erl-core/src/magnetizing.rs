@@ -269,13 +269,6 @@ impl Curve {
         (psi * gamma, chi)
     }
 
-    /// i_M(ψ) + χ(ψ)·i_sq² (A): the d current that holds the rotor flux
-    /// `psi` (Wb) under the torque current `i_sq` (A).
-    pub fn loaded_current(&self, psi: f32, i_sq: f32) -> f32 {
-        let (i, chi) = self.current_and_chi(psi);
-        i + chi * i_sq * i_sq
-    }
-
     /// The d current (A) whose steady state puts the stator flux
     /// L_σ·i_sd + ψ(i_sd) at `lambda` ≥ 0 (Wb): ψ from `lambda` linearly
     /// between the points' stator fluxes ψ_k(1 + L_σ/L_k), flat-secant
@@ -413,7 +406,7 @@ mod tests {
                 }
             }
             let exact = lo - i_rated;
-            let model = c.loaded_current(psi_ref as f32, i_sq as f32) - c.current(psi_ref as f32);
+            let model = c.current_and_chi(psi_ref as f32).1 * (i_sq * i_sq) as f32;
             // At full torque current what the flux loses without it is
             // worth holding (> 1.5 % of the magnetizing current), and at
             // both the model carries most of it.
@@ -421,12 +414,8 @@ mod tests {
             let e = (f64::from(model) - exact).abs() / exact;
             assert!(e < 0.25, "{i_sq}: {model} A vs {exact} A");
         }
-        assert_eq!(
-            c.loaded_current(psi_ref as f32, 0.0),
-            c.current(psi_ref as f32)
-        );
         // ψ ≤ 0: none (the flux model at the start of magnetizing).
-        assert_eq!(c.loaded_current(-0.1, 50.0), c.current(-0.1));
+        assert_eq!(c.current_and_chi(-0.1).1, 0.0);
     }
 
     #[test]
